@@ -1,0 +1,40 @@
+# topo-nav: two commands do all the set-up.
+#   make demo   create .venv (if missing), install .[all,test], run the showcase on the simulator
+#   make test   same environment, then ruff, mypy and the whole test suite
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.topo-nav-installed
+
+.PHONY: demo test lint typecheck pytest bench clean
+
+demo: $(STAMP)
+	$(BIN)/topo-nav demo
+
+test: $(STAMP) lint typecheck pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/python tools/typecheck.py
+
+pytest: $(STAMP)
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/topo-nav bench --json out/bench.json
+
+$(BIN)/python:
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "topo-nav needs Python >= 3.11, got " + sys.version.split()[0]'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# Reinstall only when pyproject.toml (or the interface definitions) change.
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[all,test]'
+	touch $@
+
+clean:
+	rm -rf build out .pytest_cache .mypy_cache .ruff_cache

@@ -22,6 +22,16 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+
+@app.callback()
+def _root(
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Log at INFO level."),
+) -> None:
+    """Topological navigation for ground robots with a 3D LiDAR."""
+    if verbose:
+        logging.getLogger().setLevel(logging.INFO)
+
+
 # Modules that register commands on ``app`` (one per command or command group).
 COMMAND_MODULES = ("bench",)
 
@@ -38,20 +48,17 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console-script entry point; returns the exit code."""
-    import click
+    """Console-script entry point; returns the exit code.
 
+    Typer handles usage errors itself (exit 2 with a usage line); errors a user causes
+    with their data (a bad world, map, profile or goal) end here as one line, exit 2.
+    """
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        result = app(args=argv, standalone_mode=False)
-    except click.exceptions.Exit as exc:
-        return int(exc.exit_code)
-    except click.exceptions.Abort:
-        print("topo-nav: aborted", file=sys.stderr)
-        return 130
-    except click.ClickException as exc:
-        print(f"topo-nav: error: {exc.format_message()}", file=sys.stderr)
-        return 2
+        app(args=argv, prog_name="topo-nav")
+    except SystemExit as exc:
+        code = exc.code
+        return code if isinstance(code, int) else (0 if code is None else 1)
     except KeyboardInterrupt:
         print("topo-nav: interrupted", file=sys.stderr)
         return 130
@@ -61,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"topo-nav: error: {exc}", file=sys.stderr)
         return 2
-    return int(result) if isinstance(result, int) else 0
+    return 0
 
 
 if __name__ == "__main__":

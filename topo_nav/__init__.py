@@ -7,9 +7,10 @@ imported lazily: ``import topo_nav`` never imports rclpy, zenoh, rerun or ompl.
 
 from __future__ import annotations
 
+from topo_nav.command import Command
 from topo_nav.errors import TopoNavError
 from topo_nav.frame import Frame
 
 __version__ = "0.1.0"
 
-__all__ = ["Frame", "TopoNavError", "__version__"]
+__all__ = ["Command", "Frame", "TopoNavError", "__version__"]

@@ -5,13 +5,15 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.topo-nav-installed
+# ROS 2 interfaces the wheels lack (nav2_msgs actions, DIABLO's motion_msgs); see tools/build_interfaces.py
+IFACES := $(VENV)/.topo-nav-interfaces.json
 
 .PHONY: demo test lint typecheck pytest bench clean
 
-demo: $(STAMP)
+demo: $(STAMP) $(IFACES)
 	$(BIN)/topo-nav demo
 
-test: $(STAMP) lint typecheck pytest
+test: $(STAMP) $(IFACES) lint typecheck pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -20,7 +22,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/python tools/typecheck.py
 
-pytest: $(STAMP)
+pytest: $(STAMP) $(IFACES)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
@@ -35,6 +37,11 @@ $(BIN)/python:
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[all,test]'
 	touch $@
+
+# Cached: regenerated only when a definition or the script changes. A failed generation
+# is recorded in the stamp and reported, and the ROS 2 bridge runs topics-only.
+$(IFACES): tools/build_interfaces.py $(shell find interfaces -type f 2>/dev/null) | $(STAMP)
+	$(BIN)/python tools/build_interfaces.py --stamp $@
 
 clean:
 	rm -rf build out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,19 @@
+"""Shared fixtures: seeded generators and small hand-built maps with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.helpers import lattice_map
+from topo_nav.maps import TopoMap
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def lattice() -> TopoMap:
+    return lattice_map()

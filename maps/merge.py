@@ -1,0 +1,234 @@
+"""The fleet map: ART-style fusion of several robots' maps into one ``TopoMap``.
+
+``merge(parts, vigilance=ρ)`` takes one ``NodeSet`` per robot and returns the fleet
+map. It is a pure function of the *set* of parts: the parts are sorted by robot name
+and each robot's nodes by id, so any delivery order of the robots' deltas that ends in
+the same replicas gives the same fleet map, bit for bit.
+
+Fusion (ART's resonance test with vigilance ρ): the nodes are presented one by one in
+that canonical order; a node joins the nearest fleet node within ρ that holds no node of
+its own robot yet (a robot's own nodes are distinct by construction and must stay so),
+else it founds a new fleet node. A fleet node's position is the winner-count weighted
+mean of its members (each member weighs max(M, 1)), its normal the weighted mean
+renormalised; flags, robot and normal ties go to the member with the latest stamp
+(last writer wins across robots: the most recent observation of a place decides
+whether it is traversable); ``wins`` is the members' sum, ``stamp`` their latest.
+Edges are the union of the members' edges, masks OR-ed, ages the minimum.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from topo_nav.maps import state as S
+from topo_nav.maps.errors import MapError
+from topo_nav.maps.nodeset import NodeSet
+from topo_nav.maps.topomap import TopoMap
+
+
+class MergeError(MapError):
+    """The parts cannot be merged (duplicate robots, different frames, bad vigilance)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Fleet:
+    """The fleet map and where its nodes came from.
+
+    ``member_node[k]`` (fleet node id) holds node ``member_id[k]`` of robot
+    ``map.robot_names[member_robot[k]]``; one row per input node (M rows).
+    """
+
+    map: TopoMap
+    member_robot: NDArray[np.int16]
+    member_id: NDArray[np.int64]
+    member_node: NDArray[np.int64]
+
+
+@nb.njit(cache=True)
+def _fuse(
+    st: S.MapState,
+    robot: NDArray[np.int64],
+    pos: NDArray[np.float64],
+    weight: NDArray[np.float64],
+    vigilance: float,
+    out_slot: NDArray[np.int64],
+) -> None:
+    """Assign each input row (canonical order) to a fleet slot, moving fused nodes to
+    the weighted mean of their members. ``st`` must have room for every input."""
+    n = robot.shape[0]
+    cap = st.pos.shape[0]
+    last_robot = np.full(cap, -1, np.int64)
+    wsum = np.zeros(cap)
+    psum = np.zeros((cap, 3))
+    buf = np.empty(64, np.int64)
+    v2 = vigilance * vigilance
+    for i in range(n):
+        x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
+        cnt = S.radius(st, x, y, z, vigilance, buf)
+        if cnt > buf.shape[0]:
+            buf = np.empty(2 * cnt, np.int64)
+            cnt = S.radius(st, x, y, z, vigilance, buf)
+        best = -1
+        best_d = np.inf
+        for j in range(cnt):
+            s = buf[j]
+            if last_robot[s] == robot[i]:
+                continue
+            dx = st.pos[s, 0] - x
+            dy = st.pos[s, 1] - y
+            dz = st.pos[s, 2] - z
+            d = dx * dx + dy * dy + dz * dz
+            if d <= v2 and (d < best_d or (d == best_d and s < best)):
+                best = s
+                best_d = d
+        w = weight[i]
+        if best < 0:
+            best = S.add_node(st, x, y, z, 0.0, 0)
+            wsum[best] = w
+            psum[best, 0] = w * x
+            psum[best, 1] = w * y
+            psum[best, 2] = w * z
+        else:
+            wsum[best] += w
+            psum[best, 0] += w * x
+            psum[best, 1] += w * y
+            psum[best, 2] += w * z
+            S.move_node(
+                st,
+                best,
+                psum[best, 0] / wsum[best],
+                psum[best, 1] / wsum[best],
+                psum[best, 2] / wsum[best],
+            )
+        last_robot[best] = robot[i]
+        out_slot[i] = best
+
+
+@nb.njit(cache=True)
+def _set_edges(
+    st: S.MapState, pairs: NDArray[np.int64], mask: NDArray[np.uint8], age: NDArray[np.int32]
+) -> None:
+    for e in range(pairs.shape[0]):
+        S.set_edge(st, int(pairs[e, 0]), int(pairs[e, 1]), int(mask[e]), int(age[e]))
+
+
+def merge(parts: Sequence[NodeSet], *, vigilance: float | None = None) -> Fleet:
+    """Fuse ``parts`` (one per robot) into the fleet map.
+
+    Args:
+        parts: node sets of distinct robots in one world frame.
+        vigilance: fusion radius ρ (m); ``None`` takes the largest part's ``cell_size``
+            (≈ V_thv, the learner's insertion radius: two robots' nodes closer than
+            that stand for the same place).
+
+    Raises:
+        MergeError: duplicate robots, different frames, or a non-positive vigilance.
+    """
+    parts = sorted(parts, key=lambda p: p.robot)
+    names = [p.robot for p in parts]
+    if len(set(names)) != len(names):
+        raise MergeError(f"merge: robot listed twice among {names}")
+    frames = {p.frame_id for p in parts}
+    if len(frames) > 1:
+        raise MergeError(f"merge: the maps are in different frames {sorted(frames)}")
+    cell = max((p.cell_size for p in parts), default=0.5)
+    rho = cell if vigilance is None else float(vigilance)
+    if not (np.isfinite(rho) and rho > 0.0):
+        raise MergeError(f"merge: vigilance must be a positive distance, got {vigilance}")
+    profiles = {p.profile for p in parts}
+    fleet = TopoMap(
+        cell_size=cell,
+        max_degree=max((p.max_degree for p in parts), default=16),
+        frame_id=frames.pop() if frames else "map",
+        profile=profiles.pop() if len(profiles) == 1 else "",
+        capacity=max(16, sum(len(p) for p in parts)),
+    )
+    fleet.robot_names = list(names)
+    n = sum(len(p) for p in parts)
+    fleet.reserve(n + 1)
+    fleet.bump_revision()
+    robot = np.concatenate(
+        [np.full(len(p), r, np.int64) for r, p in enumerate(parts)] or [np.zeros(0, np.int64)]
+    ).astype(np.int64)
+
+    def cat(attr: str, shape: tuple[int, ...], dtype: type) -> NDArray[Any]:
+        arrs = [getattr(p, attr) for p in parts]
+        return np.concatenate(arrs).astype(dtype) if arrs else np.zeros((0, *shape), dtype)
+
+    pos = cat("positions", (3,), np.float64)
+    nor = cat("normals", (3,), np.float64)
+    flags = cat("flags", (), np.uint8)
+    wins = cat("wins", (), np.float64)
+    stamps = cat("stamps", (), np.float64)
+    src_ids = cat("ids", (), np.int64)
+    weight = np.maximum(wins, 1.0)
+    out_slot = np.full(n, -1, np.int64)
+    st = fleet.state
+    _fuse(st, robot, pos, weight, rho, out_slot)
+    n_fleet = int(st.ctr[S.C_SLOTS])
+    # the member with the latest stamp decides flags and robot (ties: later in order)
+    order = np.lexsort((np.arange(n), stamps, out_slot))
+    last = np.full(n_fleet, -1, np.int64)
+    last[out_slot[order]] = order  # the last write per slot is the latest member
+    st.flags[:n_fleet] = S.ALIVE | (flags[last] & np.uint8(S.TRAVERSABLE | S.CONTOUR | S.ATTENTION))
+    st.robot[:n_fleet] = robot[last].astype(np.int16)
+    nsum = np.zeros((n_fleet, 3))
+    np.add.at(nsum, out_slot, weight[:, None] * nor)
+    norm = np.linalg.norm(nsum, axis=1)
+    degenerate = norm < 1e-9
+    nsum[degenerate] = nor[last[degenerate]]
+    norm[degenerate] = np.linalg.norm(nsum[degenerate], axis=1)
+    st.nor[:n_fleet] = nsum / norm[:, None]
+    wsum = np.zeros(n_fleet)
+    np.add.at(wsum, out_slot, wins)
+    st.wins[:n_fleet] = wsum
+    smax = np.full(n_fleet, -np.inf)
+    np.maximum.at(smax, out_slot, stamps)
+    st.stamp[:n_fleet] = smax
+    _merge_edges(fleet, parts, out_slot)
+    member_id = src_ids.astype(np.int64)
+    return Fleet(
+        map=fleet,
+        member_robot=robot.astype(np.int16),
+        member_id=member_id,
+        member_node=st.ids[out_slot].astype(np.int64),
+    )
+
+
+def _merge_edges(fleet: TopoMap, parts: Sequence[NodeSet], out_slot: NDArray[np.int64]) -> None:
+    pairs_l, mask_l, age_l = [], [], []
+    offset = 0
+    for p in parts:
+        if len(p.edges):
+            rows = np.searchsorted(p.ids, p.edges.reshape(-1)).reshape(-1, 2) + offset
+            pairs_l.append(out_slot[rows])
+            mask_l.append(p.edge_mask)
+            age_l.append(p.edge_age)
+        offset += len(p)
+    if not pairs_l:
+        return
+    pairs = np.concatenate(pairs_l)
+    mask = np.concatenate(mask_l)
+    age = np.concatenate(age_l)
+    keep = pairs[:, 0] != pairs[:, 1]  # both ends fused into one fleet node
+    pairs, mask, age = pairs[keep], mask[keep], age[keep]
+    lo, hi = pairs.min(axis=1), pairs.max(axis=1)
+    key = lo * np.int64(len(out_slot) + 1) + hi
+    uniq, inv = np.unique(key, return_inverse=True)
+    umask = np.zeros(len(uniq), np.uint8)
+    np.bitwise_or.at(umask, inv, mask)
+    uage = np.full(len(uniq), np.iinfo(np.int32).max, np.int32)
+    np.minimum.at(uage, inv, age)
+    first = np.zeros(len(uniq), np.int64)
+    first[inv[::-1]] = np.arange(len(inv))[::-1]
+    upairs = np.stack([lo[first], hi[first]], axis=1)
+    _set_edges(fleet.state, upairs, umask, uage)
+
+
+__all__ = ["Fleet", "MergeError", "merge"]

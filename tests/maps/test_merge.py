@@ -1,0 +1,152 @@
+"""The fleet merge: known answers, a plain-numpy reference, order independence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.maps.sharing_mapgen import random_history
+from topo_nav.maps import TopoMap
+from topo_nav.maps import state as S
+from topo_nav.maps.merge import MergeError, merge
+from topo_nav.maps.nodeset import NodeSet
+
+
+def _one(
+    robot: str,
+    pts: list[list[float]],
+    *,
+    stamp: float = 0.0,
+    wins: float = 1.0,
+    traversable: bool = True,
+    edges: tuple[tuple[int, int], ...] = (),
+) -> NodeSet:
+    m = TopoMap(cell_size=0.5, max_degree=8)
+    ids = [m.add_node(p, traversable=traversable, stamp=stamp, wins=wins, robot=robot)
+           for p in pts]  # fmt: skip
+    for a, b in edges:
+        m.add_edge(ids[a], ids[b], ("pos", "tra"))
+    return NodeSet.from_topomap(m, robot)
+
+
+def reference_merge(parts: list[NodeSet], rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """Plain-numpy ART fusion (linear search): fleet positions (F, 3) and each input's
+    fleet row, in the canonical order the kernel uses."""
+    parts = sorted(parts, key=lambda p: p.robot)
+    centres: list[np.ndarray] = []
+    psum: list[np.ndarray] = []
+    wsum: list[float] = []
+    last: list[int] = []
+    assign = []
+    for r, p in enumerate(parts):
+        for i in range(len(p)):
+            x = p.positions[i]
+            w = max(float(p.wins[i]), 1.0)
+            best, best_d = -1, np.inf
+            for s, c in enumerate(centres):
+                if last[s] == r:
+                    continue
+                d = (c[0] - x[0]) ** 2 + (c[1] - x[1]) ** 2 + (c[2] - x[2]) ** 2
+                if d <= rho * rho and d < best_d:
+                    best, best_d = s, d
+            if best < 0:
+                centres.append(x.copy())
+                psum.append(w * x)
+                wsum.append(w)
+                last.append(r)
+                best = len(centres) - 1
+            else:
+                psum[best] = psum[best] + w * x
+                wsum[best] += w
+                centres[best] = psum[best] / wsum[best]
+                last[best] = r
+            assign.append(best)
+    return np.array(centres).reshape(-1, 3), np.array(assign)
+
+
+def test_two_robots_seeing_one_place_fuse_to_the_weighted_mean() -> None:
+    a = _one("a", [[0.0, 0.0, 0.0]], wins=3.0, stamp=1.0)
+    b = _one("b", [[0.2, 0.0, 0.0]], wins=1.0, stamp=2.0, traversable=False)
+    f = merge([b, a], vigilance=0.5)
+    assert len(f.map) == 1
+    np.testing.assert_allclose(f.map.positions[0], [0.05, 0.0, 0.0])
+    assert f.map.wins[0] == 4.0
+    assert not f.map.traversable[0]  # b saw it later: last writer wins
+    assert f.map.robot_names == ["a", "b"] and f.map.robots[0] == 1
+    assert f.map.stamps[0] == 2.0
+
+
+def test_nodes_of_one_robot_never_fuse() -> None:
+    a = _one("a", [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    f = merge([a], vigilance=0.5)
+    assert len(f.map) == 2
+
+
+def test_far_nodes_stay_apart_and_edges_are_united() -> None:
+    a = _one("a", [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]], edges=((0, 1),))
+    b = _one("b", [[0.52, 0.0, 0.0], [1.0, 0.0, 0.0], [9.0, 9.0, 0.0]], edges=((0, 1),))
+    f = merge([a, b], vigilance=0.2)
+    m = f.map
+    m.check()
+    assert len(m) == 4  # 0.5 and 0.52 fuse; 9,9 stays alone
+    g = m.to_networkx("tra")
+    assert g.number_of_edges() == 2
+    far = int(m.ids[np.argmax(m.positions[:, 0])])
+    assert g.degree(far) == 0
+    # provenance: every input node is a member of exactly one fleet node
+    assert len(f.member_id) == 5 and set(f.member_node.tolist()) == set(m.ids.tolist())
+
+
+def test_merge_refuses_bad_input() -> None:
+    a = _one("a", [[0.0, 0.0, 0.0]])
+    with pytest.raises(MergeError, match="twice"):
+        merge([a, a])
+    b = NodeSet(**{**_one("b", [[0.0, 0.0, 0.0]]).__dict__, "frame_id": "odom"})
+    with pytest.raises(MergeError, match="different frames"):
+        merge([a, b])
+    with pytest.raises(MergeError, match="vigilance"):
+        merge([a], vigilance=float("nan"))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_kernel_equals_the_reference_on_random_maps(seed: int) -> None:
+    parts = [
+        NodeSet.from_topomap(random_history(seed * 3 + k, robot=f"r{k}", n_batches=25,
+                                            origin=(1.3 * k, 0.4 * k)).map, f"r{k}")
+        for k in range(3)
+    ]  # fmt: skip
+    f = merge(parts, vigilance=0.5)
+    centres, assign = reference_merge(parts, 0.5)
+    assert len(f.map) == len(centres)
+    rows = f.map.rows_of(f.member_node)
+    np.testing.assert_array_equal(rows, assign)  # same grouping
+    np.testing.assert_array_equal(f.map.positions[f.map.rows_of(np.arange(len(centres)))], centres)
+    f.map.check()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_merge_is_independent_of_the_order_of_the_parts(seed: int) -> None:
+    parts = [
+        NodeSet.from_topomap(random_history(seed * 5 + k, robot=f"r{k}", n_batches=20,
+                                            origin=(k * 1.0, 0.0)).map, f"r{k}")
+        for k in range(4)
+    ]  # fmt: skip
+    rng = np.random.default_rng(seed)
+    first = merge(parts).map
+    for _ in range(3):
+        again = merge([parts[i] for i in rng.permutation(len(parts))]).map
+        assert again == first
+
+
+def test_overfull_fleet_nodes_keep_the_degree_bound() -> None:
+    # a star: 10 robots each join the same centre to a distinct leaf
+    parts = []
+    for k in range(10):
+        ang = 2 * np.pi * k / 10
+        parts.append(_one(f"r{k}", [[0.0, 0.0, 0.0], [np.cos(ang), np.sin(ang), 0.0]],
+                          edges=((0, 1),)))  # fmt: skip
+    f = merge(parts, vigilance=0.3)
+    f.map.check()
+    assert len(f.map) == 11
+    st = f.map.state
+    assert int((st.nbr[: int(st.ctr[S.C_SLOTS])] >= 0).sum(axis=1).max()) <= f.map.max_degree

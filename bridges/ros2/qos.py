@@ -1,0 +1,39 @@
+"""QoS profiles of the bridge's topics (chosen for compatibility with the usual peers).
+
+- Sensor input (``cloud_registered``, ``Odometry``): best effort, keep last 5. A
+  best-effort subscription matches both best-effort publishers (drivers, ``ros2-sim``)
+  and reliable ones (FAST-LIO publishes both topics reliable); when mapping falls
+  behind, old scans are dropped by DDS instead of queueing up latency.
+- Latched outputs (``plan``, ``topo_map/markers``, status): reliable, transient local,
+  depth 1: RViz or a late node gets the last value on connecting.
+- Commands and goals (``cmd_vel``, ``diablo/MotionCmd``, ``goal_pose``): reliable,
+  volatile, keep last 10 (RViz's 2D Goal Pose publishes that way).
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+
+SENSOR = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+COMMAND = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)

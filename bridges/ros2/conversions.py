@@ -30,6 +30,7 @@ from topo_nav.pointcloud import CloudData, CloudLayout, PointCloudError
 __all__ = [
     "MessageError",
     "PointCloudError",
+    "base_from_sensor",
     "cloud_from_data",
     "cloud_to_points",
     "command_to_twist",
@@ -171,6 +172,25 @@ def matrix_to_pose(matrix: ArrayLike) -> Pose:
         position=Point(x=float(m[0, 3]), y=float(m[1, 3]), z=float(m[2, 3])),
         orientation=Quaternion(x=x, y=y, z=z, w=w),
     )
+
+
+def base_from_sensor(
+    sensor_pose: NDArray[np.float64], mount: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Level base pose (x, y, z, yaw only) under a sensor at ``sensor_pose``.
+
+    ``mount`` is the sensor in the base frame. The base is taken level (ground robots):
+    its yaw is the sensor's heading, its origin the sensor origin minus the mount offset
+    rotated by that yaw. A body pitch (DIABLO's gaze) therefore moves the derived base
+    by at most |mount x|·(1 − cos pitch), 5 mm for 15° and a 0.15 m mount.
+    """
+    rot = sensor_pose[:3, :3] @ mount[:3, :3].T  # base orientation if the mount were exact
+    yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    base = np.eye(4)
+    base[:2, :2] = [[c, -s], [s, c]]
+    base[:3, 3] = sensor_pose[:3, 3] - base[:3, :3] @ mount[:3, 3]
+    return base
 
 
 def pose_stamped_from_matrix(matrix: ArrayLike, *, frame_id: str, stamp: float) -> PoseStamped:

@@ -16,7 +16,7 @@ rclpy = pytest.importorskip("rclpy", reason="the ros2 extra is not installed")
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from topo_nav.bridges.ros2 import diablo, interfaces  # noqa: E402
-from topo_nav.bridges.ros2.conversions import MessageError  # noqa: E402
+from topo_nav.bridges.ros2.conversions import MessageError, base_from_sensor  # noqa: E402
 from topo_nav.bridges.ros2.health import DropCounter  # noqa: E402
 from topo_nav.bridges.ros2.params import NodeSettings, declare  # noqa: E402
 from topo_nav.errors import ConfigError  # noqa: E402
@@ -157,8 +157,6 @@ def test_interface_status_is_consistent_with_imports() -> None:
 
 # ----------------------------------------------------------------------------- base pose
 def test_base_from_sensor_inverts_the_mount() -> None:
-    from topo_nav.bridges.ros2.core import base_from_sensor
-
     for name in ("crawler", "diablo"):
         mount = load_profile(name).sensor.mount_matrix()
         base = pose_from_xyyaw(3.0, -2.0, 2.2)

@@ -130,8 +130,9 @@ def test_rosbags_style_numpy_data_and_padding_fields(rng: np.random.Generator) -
 
 def test_nonfinite_points_dropped_on_request() -> None:
     data = struct.pack("<3f", 1, 2, 3) + struct.pack("<3f", np.nan, 0, 0)
-    msg = _msg([("x", 0, 7, 1), ("y", 4, 7, 1), ("z", 8, 7, 1)], data, width=2, point_step=12,
-               row_step=24)  # fmt: skip
+    msg = _msg(
+        [("x", 0, 7, 1), ("y", 4, 7, 1), ("z", 8, 7, 1)], data, width=2, point_step=12, row_step=24
+    )
     assert pc.xyz(msg).shape == (1, 3)
     assert pc.xyz(msg, drop_nonfinite=False).shape == (2, 3)
 

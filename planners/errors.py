@@ -48,3 +48,15 @@ class PlanningCancelled(PlanningError):
     """The caller's cancel token was set during the search."""
 
     nav2_code = 200
+
+
+class PlannerDependencyError(InvalidPlanner, ImportError):
+    """The planner needs an optional package that is not installed (says which extra)."""
+
+    def __init__(self, package: str, extra: str) -> None:
+        super().__init__(
+            f"{package} is not installed; install the '{extra}' extra: "
+            f"pip install 'topo-nav[{extra}]'"
+        )
+        self.package = package
+        self.extra = extra

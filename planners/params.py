@@ -2,19 +2,37 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+
+def _check(ok: bool, field: str, message: str) -> None:
+    # planners may not import the core's ``check``; ``dataclass_io.from_dict`` turns
+    # this ValueError into a FieldError naming the section
+    if not ok:
+        raise ValueError(f"{field}: {message}")
 
 
 @dataclass(frozen=True)
 class PlannerParams:
     """Attributes:
-    planner: registry name of the planner (``dijkstra``, ``astar``, ``networkx``, ``ompl``).
-    alpha: weight of the slope risk in the edge cost d_ij + α·(R_i + R_j + r_env).
-    max_slope_deg: R_i = deg_i / max_slope_deg (∞ above).
-    clearance: required distance (m) from non-traversable nodes; ``None`` = half width.
-    timeout_s: a search longer than this raises ``PlanningTimedOut``.
-    snap_radius: start/goal farther than this (m) from every traversable node are off
-        the map (the goal then goes to the sub-goal).
+    planner: registry name of the planner (``dijkstra``, ``astar``, ``networkx``,
+        ``ompl``); default ``astar``.
+    alpha: weight α of the slope risk in the edge cost d_ij + α·(R_i + R_j + r_env)
+        (default 0.5, as in the paper); 0 plans shortest paths.
+    max_slope_deg: deg_max (°, default 20): R_i = deg_i / deg_max; a node steeper than
+        this is not in the planning graph.
+    clearance: required xy distance (m) from obstacle nodes for graph nodes and for the
+        smoothed path; ``None`` (default) = half the robot width.
+    timeout_s: a search longer than this (s, default 2) raises ``PlanningTimedOut``.
+    snap_radius: start/goal farther than this (m, default 1) from every traversable
+        node are off the map (a goal then goes to the sub-goal).
+    grid_resolution: cell edge (m, default 0.05) of the clearance grid the ``ompl``
+        planner smooths against.
+    support_radius: the smoothed path stays within this distance (m, default 0.35) of
+        the planning graph's nodes and edges, i.e. inside mapped space.
+    last_stretch_time_s: OMPL RRTConnect budget (s, default 0.05) for the last stretch
+        from the final node to the exact goal when the straight line is blocked.
     """
 
     planner: str = "astar"
@@ -23,17 +41,23 @@ class PlannerParams:
     clearance: float | None = None
     timeout_s: float = 2.0
     snap_radius: float = 1.0
+    grid_resolution: float = 0.05
+    support_radius: float = 0.35
+    last_stretch_time_s: float = 0.05
 
     def __post_init__(self) -> None:
-        if not self.planner:
-            raise ValueError("planner: must not be empty")
-        if self.alpha < 0.0:
-            raise ValueError("alpha: must be >= 0")
-        if not 0.0 < self.max_slope_deg < 90.0:
-            raise ValueError("max_slope_deg: must be in (0, 90)")
-        if self.clearance is not None and self.clearance < 0.0:
-            raise ValueError("clearance: must be >= 0")
-        if self.timeout_s <= 0.0:
-            raise ValueError("timeout_s: must be > 0")
-        if self.snap_radius <= 0.0:
-            raise ValueError("snap_radius: must be > 0")
+        _check(bool(self.planner), "planner", "must not be empty")
+        for name in ("alpha", "max_slope_deg", "timeout_s", "snap_radius", "grid_resolution"):
+            _check(math.isfinite(getattr(self, name)), name, "must be finite")
+        _check(self.alpha >= 0.0, "alpha", "must be >= 0")
+        _check(0.0 < self.max_slope_deg < 90.0, "max_slope_deg", "must be in (0, 90)")
+        _check(
+            self.clearance is None or (math.isfinite(self.clearance) and self.clearance >= 0.0),
+            "clearance",
+            "must be >= 0",
+        )
+        _check(self.timeout_s > 0.0, "timeout_s", "must be > 0")
+        _check(self.snap_radius > 0.0, "snap_radius", "must be > 0")
+        _check(self.grid_resolution > 0.0, "grid_resolution", "must be > 0")
+        _check(self.support_radius > 0.0, "support_radius", "must be > 0")
+        _check(self.last_stretch_time_s > 0.0, "last_stretch_time_s", "must be > 0")

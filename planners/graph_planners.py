@@ -1,0 +1,262 @@
+"""Graph planners on the ``tra`` topology: ``dijkstra``, ``astar`` (compiled) and
+``networkx`` (the same graph and costs through networkx, for users and as a reference)."""
+
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+import weakref
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from topo_nav.maps import TopoMap
+from topo_nav.planners.errors import GoalNotOnMap, PlanningCancelled, StartNotOnMap
+from topo_nav.planners.graph import TraversableGraph, build_graph, map_fingerprint
+from topo_nav.planners.params import PlannerParams
+from topo_nav.planners.plan import CancelToken, Embodiment, Plan, polyline_length, poses_along
+from topo_nav.planners.search import SearchWorkspace
+from topo_nav.planners.snapping import PoseRequest, parse_pose, snap_goal, snap_start
+
+
+class GraphPlanner:
+    """Shared machinery: the cached planning graph, snapping, blocking, the ``Plan``.
+
+    Args:
+        params: cost model, clearance, snap radius, time budget.
+        embodiment: robot width / step / height (clearance and obstacle rules).
+    """
+
+    name = "graph"
+    heuristic = False
+
+    def __init__(self, params: PlannerParams, *, embodiment: Embodiment | None = None) -> None:
+        self.params = params
+        self.embodiment = embodiment or Embodiment()
+        self._cache: tuple[weakref.ref[TopoMap], TraversableGraph, SearchWorkspace] | None = None
+        self._cache_lock = threading.Lock()
+
+    @property
+    def clearance(self) -> float:
+        """Required xy distance (m) from obstacle nodes."""
+        c = self.params.clearance
+        return self.embodiment.half_width if c is None else c
+
+    # ------------------------------------------------------------------ graph cache
+    def workspace(self, m: TopoMap) -> SearchWorkspace:
+        """The search workspace of ``m``'s current planning graph (rebuilt lazily when
+        the map has changed since the last call)."""
+        fp = map_fingerprint(m)
+        with self._cache_lock:
+            c = self._cache
+            if c is not None and c[0]() is m and c[1].fingerprint == fp:
+                return c[2]
+            ws = SearchWorkspace(build_graph(m, self.params, self.embodiment))
+            self._cache = (weakref.ref(m), ws.graph, ws)
+            return ws
+
+    def graph(self, m: TopoMap) -> TraversableGraph:
+        return self.workspace(m).graph
+
+    # ------------------------------------------------------------------ planning
+    def plan(
+        self,
+        m: TopoMap,
+        start: ArrayLike,
+        goal: ArrayLike,
+        *,
+        cancel: CancelToken | None = None,
+        blocked_edges: frozenset[tuple[int, int]] | None = None,
+        blocked_nodes: frozenset[int] | None = None,
+    ) -> Plan:
+        """Cheapest path from ``start`` to ``goal`` ((x, y), (x, y, yaw) or 4×4 poses).
+
+        ``blocked_edges`` (id pairs, either order) and ``blocked_nodes`` (ids) are left
+        out of this search only (unknown ids are ignored).
+
+        Raises:
+            StartNotOnMap, GoalNotOnMap, GoalOccupied, NoPathFound, PlanningTimedOut,
+            PlanningCancelled.
+        """
+        t0 = time.perf_counter()
+        s_req = parse_pose(start, "start", StartNotOnMap)
+        g_req = parse_pose(goal, "goal", GoalNotOnMap)
+        if cancel is not None and cancel.cancelled:
+            raise PlanningCancelled("planning cancelled by the caller")
+        ws = self.workspace(m)
+        g = ws.graph
+        src = snap_start(g, s_req, self.params.snap_radius)
+        dst, subgoal = snap_goal(g, g_req, src, self.params.snap_radius, self.clearance)
+        node_mask, edge_mask = self._masks(g, blocked_edges, blocked_nodes, src)
+        if src == dst:
+            path, cost = np.array([src], np.int64), 0.0
+        else:
+            path, cost = self._search(
+                ws, src, dst, node_mask, edge_mask, cancel, t0 + self.params.timeout_s
+            )
+        return self._make_plan(m, g, path, cost, g_req, subgoal, t0)
+
+    def _masks(
+        self,
+        g: TraversableGraph,
+        blocked_edges: frozenset[tuple[int, int]] | None,
+        blocked_nodes: frozenset[int] | None,
+        src: int,
+    ) -> tuple[NDArray[np.bool_] | None, NDArray[np.bool_] | None]:
+        node_mask = edge_mask = None
+        if blocked_nodes:
+            gi = g.index_of_ids(np.fromiter(blocked_nodes, np.int64, len(blocked_nodes)))
+            gi = gi[(gi >= 0) & (gi != src)]  # the robot stands on its start node
+            if len(gi):
+                node_mask = np.zeros(g.n_nodes, np.bool_)
+                node_mask[gi] = True
+        if blocked_edges:
+            pairs = np.array(sorted(blocked_edges), np.int64).reshape(-1, 2)
+            gu, gv = g.index_of_ids(pairs[:, 0]), g.index_of_ids(pairs[:, 1])
+            entries = [
+                e
+                for u, v in zip(gu, gv, strict=True)
+                if u >= 0 and v >= 0
+                for e in g.edge_entries(int(u), int(v))
+            ]
+            if entries:
+                edge_mask = np.zeros(len(g.indices), np.bool_)
+                edge_mask[entries] = True
+        return node_mask, edge_mask
+
+    def _search(
+        self,
+        ws: SearchWorkspace,
+        src: int,
+        dst: int,
+        node_mask: NDArray[np.bool_] | None,
+        edge_mask: NDArray[np.bool_] | None,
+        cancel: CancelToken | None,
+        deadline: float,
+    ) -> tuple[NDArray[np.int64], float]:
+        return ws.run(
+            src,
+            dst,
+            heuristic=self.heuristic,
+            node_blocked=node_mask,
+            edge_blocked=edge_mask,
+            cancel=cancel,
+            deadline=deadline,
+        )
+
+    def _make_plan(
+        self,
+        m: TopoMap,
+        g: TraversableGraph,
+        path: NDArray[np.int64],
+        cost: float,
+        goal: PoseRequest,
+        subgoal: bool,
+        t0: float,
+    ) -> Plan:
+        positions = g.pos[path].copy()
+        poses = poses_along(positions[:, :2], None if subgoal else goal.yaw)
+        return Plan(
+            node_ids=g.ids[path].copy(),
+            poses=poses,
+            positions=positions,
+            cost=float(cost),
+            length=polyline_length(poses),
+            planning_time=time.perf_counter() - t0,
+            planner=self.name,
+            subgoal=subgoal,
+            goal=goal.xy.copy(),
+            revision=m.revision,
+        )
+
+
+class DijkstraPlanner(GraphPlanner):
+    """Compiled Dijkstra with early exit."""
+
+    name = "dijkstra"
+    heuristic = False
+
+
+class AStarPlanner(GraphPlanner):
+    """Compiled A* with the (admissible, consistent) Euclidean heuristic."""
+
+    name = "astar"
+    heuristic = True
+
+
+class NetworkxPlanner(GraphPlanner):
+    """The same planning graph and costs searched with ``networkx.astar_path``.
+
+    Slow (pure Python); it exists so users can check or extend the search with their own
+    graph algorithms, and as the in-process baseline of ``topo-nav bench``.
+    """
+
+    name = "networkx"
+    heuristic = True
+
+    def __init__(self, params: PlannerParams, *, embodiment: Embodiment | None = None) -> None:
+        super().__init__(params, embodiment=embodiment)
+        self._nx: tuple[weakref.ref[TraversableGraph], Any] | None = None
+
+    def nx_graph(self, g: TraversableGraph) -> Any:
+        """networkx.Graph over graph indices with ``weight`` = edge cost."""
+        import networkx as nx
+
+        if self._nx is not None and self._nx[0]() is g:
+            return self._nx[1]
+        graph = nx.Graph()
+        graph.add_nodes_from(range(g.n_nodes))
+        src = np.repeat(np.arange(g.n_nodes), np.diff(g.indptr))
+        graph.add_weighted_edges_from(
+            zip(src.tolist(), g.indices.tolist(), g.weights.tolist(), strict=True)
+        )
+        self._nx = (weakref.ref(g), graph)
+        return graph
+
+    def _search(
+        self,
+        ws: SearchWorkspace,
+        src: int,
+        dst: int,
+        node_mask: NDArray[np.bool_] | None,
+        edge_mask: NDArray[np.bool_] | None,
+        cancel: CancelToken | None,
+        deadline: float,
+    ) -> tuple[NDArray[np.int64], float]:
+        import networkx as nx
+
+        from topo_nav.planners.errors import NoPathFound, PlanningTimedOut
+
+        g = ws.graph
+        graph = self.nx_graph(g)
+        pos = g.pos
+        blocked_pairs: set[tuple[int, int]] = set()
+        if edge_mask is not None:
+            src_of = np.repeat(np.arange(g.n_nodes), np.diff(g.indptr))
+            for e in np.flatnonzero(edge_mask):
+                blocked_pairs.add((int(src_of[e]), int(g.indices[e])))
+
+        def weight(u: int, v: int, data: dict[str, float]) -> float | None:
+            if node_mask is not None and (node_mask[u] or node_mask[v]):
+                return None
+            if (u, v) in blocked_pairs or (v, u) in blocked_pairs:
+                return None
+            return data["weight"]
+
+        def h(u: int, v: int) -> float:
+            return float(np.linalg.norm(pos[u] - pos[v]))
+
+        try:
+            path = nx.astar_path(graph, src, dst, heuristic=h, weight=weight)
+        except nx.NetworkXNoPath:
+            raise NoPathFound(
+                f"no traversable path from node {int(g.ids[src])} to node {int(g.ids[dst])}"
+            ) from None
+        if time.perf_counter() > deadline:
+            raise PlanningTimedOut("planning took longer than its time budget")
+        if cancel is not None and cancel.cancelled:
+            raise PlanningCancelled("planning cancelled by the caller")
+        cost = float(sum(graph[u][v]["weight"] for u, v in itertools.pairwise(path)))
+        return np.asarray(path, np.int64), cost

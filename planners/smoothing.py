@@ -1,0 +1,207 @@
+"""The ``ompl`` planner: A* on the graph, then OMPL shortens and smooths the node path
+against the map's clearance and plans the last stretch to the exact goal.
+
+Guarantees (tested): the result is never longer than the path it smooths (the node
+path, plus the last stretch when there is one) and never leaves the allowed space of
+``ClearanceGrid`` except along the node path itself, which the graph search found and
+is trusted as is. Each OMPL stage is accepted only if a dense grid check confirms both;
+otherwise the previous stage's path is kept.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from topo_nav.maps import TopoMap
+from topo_nav.planners.clearance import AllowedSpace, ClearanceGrid
+from topo_nav.planners.errors import PlannerDependencyError
+from topo_nav.planners.graph import TraversableGraph
+from topo_nav.planners.graph_planners import AStarPlanner
+from topo_nav.planners.params import PlannerParams
+from topo_nav.planners.plan import Embodiment, Plan, polyline_length, poses_along
+from topo_nav.planners.snapping import PoseRequest
+
+_MARGIN = 1.0  # m around the path's bounding box covered by the clearance grid
+_SEED_LOCK = threading.Lock()
+_SEEDED: list[bool] = []  # non-empty once OMPL's log level and RNG seed are set
+
+
+def _ompl() -> tuple[Any, Any, Any]:
+    try:
+        import ompl.base as ob
+        import ompl.geometric as og
+        import ompl.util as ou
+    except ImportError:
+        raise PlannerDependencyError("ompl", "ompl") from None
+    with _SEED_LOCK:
+        if not _SEEDED:
+            ou.setLogLevel(ou.LogLevel.LOG_WARN)
+            # the simplifier's random shortcuts are reproducible run to run
+            ou.RNG.setSeed(1)
+            _SEEDED.append(True)
+    return ob, og, ou
+
+
+class OmplPlanner(AStarPlanner):
+    """A* + OMPL path simplification (``reduceVertices``, ``ropeShortcutPath``,
+    ``smoothBSpline``) and an OMPL ``RRTConnect`` last stretch to the exact goal."""
+
+    name = "ompl"
+
+    def __init__(self, params: PlannerParams, *, embodiment: Embodiment | None = None) -> None:
+        super().__init__(params, embodiment=embodiment)
+        _ompl()
+
+    def _make_plan(
+        self,
+        m: TopoMap,
+        g: TraversableGraph,
+        path: NDArray[np.int64],
+        cost: float,
+        goal: PoseRequest,
+        subgoal: bool,
+        t0: float,
+    ) -> Plan:
+        positions = g.pos[path].copy()
+        target = None if subgoal else goal.xy
+        xy = self.smooth(m, g, positions[:, :2], target)
+        poses = poses_along(xy, None if subgoal else goal.yaw)
+        return Plan(
+            node_ids=g.ids[path].copy(),
+            poses=poses,
+            positions=positions,
+            cost=float(cost),
+            length=polyline_length(poses),
+            planning_time=time.perf_counter() - t0,
+            planner=self.name,
+            subgoal=subgoal,
+            goal=goal.xy.copy(),
+            revision=m.revision,
+        )
+
+    def grid(self, m: TopoMap, g: TraversableGraph, pts: NDArray[np.float64]) -> ClearanceGrid:
+        """Clearance grid over the bounding box of ``pts`` (N, 2) plus a margin."""
+        return ClearanceGrid(
+            m,
+            g,
+            pts.min(axis=0) - _MARGIN,
+            pts.max(axis=0) + _MARGIN,
+            clearance=self.clearance,
+            support=self.params.support_radius,
+            resolution=self.params.grid_resolution,
+        )
+
+    def smooth(
+        self,
+        m: TopoMap,
+        g: TraversableGraph,
+        node_xy: NDArray[np.float64],
+        goal_xy: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """(Q, 2) drivable polyline: the smoothed node path, ending at ``goal_xy`` when
+        it can be reached from the last node within the allowed space."""
+        pts = np.asarray(node_xy, np.float64)[:, :2]
+        box = pts if goal_xy is None else np.vstack([pts, goal_xy[None, :2]])
+        grid = self.grid(m, g, box)
+        space = grid.with_path(pts)
+        ob, og, _ = _ompl()
+        si = self._space_information(ob, space, box)
+        if goal_xy is not None and float(np.hypot(*(goal_xy[:2] - pts[-1]))) > 1e-6:
+            stretch = self._last_stretch(ob, og, si, grid.space(), space, pts[-1], goal_xy[:2])
+            if stretch is not None:
+                pts = np.vstack([pts, stretch[1:]])
+        if len(pts) < 3:
+            return pts
+        return self._simplify(og, si, space, pts)
+
+    def _space_information(self, ob: Any, space: AllowedSpace, box: NDArray[np.float64]) -> Any:
+        lo = box.min(axis=0) - _MARGIN
+        hi = box.max(axis=0) + _MARGIN
+        state_space = ob.RealVectorStateSpace(2)
+        bounds = ob.RealVectorBounds(2)
+        for k in range(2):
+            bounds.setLow(k, float(lo[k]))
+            bounds.setHigh(k, float(hi[k]))
+        state_space.setBounds(bounds)
+        si = ob.SpaceInformation(state_space)
+        si.setStateValidityChecker(lambda s: space.is_valid(s[0], s[1]))
+        # motions are checked every res/5 so a segment cannot skip a blocked cell corner
+        extent = float(state_space.getMaximumExtent())
+        si.setStateValidityCheckingResolution(0.2 * space.res / extent)
+        si.setup()
+        return si
+
+    @staticmethod
+    def _to_path(og: Any, si: Any, pts: NDArray[np.float64]) -> Any:
+        path = og.PathGeometric(si)
+        for x, y in pts:
+            s = si.allocState()
+            s[0], s[1] = float(x), float(y)
+            path.append(s)
+        return path
+
+    @staticmethod
+    def _from_path(path: Any) -> NDArray[np.float64]:
+        return np.array([[s[0], s[1]] for s in path.getStates()], np.float64).reshape(-1, 2)
+
+    def _simplify(
+        self, og: Any, si: Any, space: AllowedSpace, pts: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        best = pts
+        simplifier = og.PathSimplifier(si)
+        stages = (
+            simplifier.reduceVertices,
+            simplifier.ropeShortcutPath,
+            lambda p: simplifier.smoothBSpline(p, 3),
+        )
+        for stage in stages:
+            path = self._to_path(og, si, best)
+            stage(path)
+            cand = self._from_path(path)
+            if self._accept(space, best, cand):
+                best = cand
+        return best
+
+    @staticmethod
+    def _accept(space: AllowedSpace, ref: NDArray[np.float64], cand: NDArray[np.float64]) -> bool:
+        """Same end points, not longer, and allowed everywhere (dense check)."""
+        if len(cand) < 2 or not np.allclose(cand[[0, -1]], ref[[0, -1]], atol=1e-9):
+            return False
+        if polyline_length(cand) > polyline_length(ref) + 1e-9:
+            return False
+        return space.polyline_valid(cand)
+
+    def _last_stretch(
+        self,
+        ob: Any,
+        og: Any,
+        si: Any,
+        free: AllowedSpace,
+        space: AllowedSpace,
+        a: NDArray[np.float64],
+        b: NDArray[np.float64],
+    ) -> NDArray[np.float64] | None:
+        """Polyline a → b inside the allowed space (None when b is not allowed or no
+        path is found in the time budget): straight when it can be, else RRTConnect."""
+        if not free.is_valid(float(b[0]), float(b[1])):
+            return None
+        straight = np.vstack([a, b])
+        if space.polyline_valid(straight):
+            return straight
+        ss = og.SimpleSetup(si)
+        start, goal = si.allocState(), si.allocState()
+        start[0], start[1] = float(a[0]), float(a[1])
+        goal[0], goal[1] = float(b[0]), float(b[1])
+        ss.setStartAndGoalStates(start, goal)
+        ss.setPlanner(og.RRTConnect(si))
+        if not ss.solve(self.params.last_stretch_time_s) or not ss.haveExactSolutionPath():
+            return None
+        raw = self._from_path(ss.getSolutionPath())
+        if not space.polyline_valid(raw):
+            return None
+        return self._simplify(og, si, space, raw) if len(raw) >= 3 else raw

@@ -1,0 +1,113 @@
+"""Start and goal: parsing the request, snapping to graph nodes, the sub-goal rule."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from topo_nav.planners.errors import GoalOccupied, NoPathFound, StartNotOnMap
+from topo_nav.planners.graph import TraversableGraph
+
+# k nearest graph nodes inspected when a z is known or an isolated node is nearest
+_K = 8
+
+
+@dataclass(frozen=True)
+class PoseRequest:
+    """A start or goal: xy (m), and z (m) and yaw (rad) when the caller gave them."""
+
+    xy: NDArray[np.float64]
+    z: float | None
+    yaw: float | None
+
+
+def parse_pose(value: ArrayLike, what: str, error: type[Exception]) -> PoseRequest:
+    """Accept (x, y), (x, y, yaw) or a 4×4 pose; ``error`` is raised for anything else."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise error(f"{what} must be (x, y), (x, y, yaw) or a 4x4 pose, got {value!r}") from None
+    if arr.shape == (4, 4):
+        if not np.all(np.isfinite(arr)):
+            raise error(f"{what} pose must be finite, got NaN or infinity")
+        yaw = math.atan2(arr[1, 0], arr[0, 0])
+        return PoseRequest(arr[:2, 3].copy(), float(arr[2, 3]), yaw)
+    flat = arr.reshape(-1)
+    if arr.ndim > 1 or flat.shape not in ((2,), (3,)):
+        raise error(f"{what} must be (x, y), (x, y, yaw) or a 4x4 pose, got shape {arr.shape}")
+    if not np.all(np.isfinite(flat)):
+        raise error(f"{what} must be finite, got {flat.tolist()}")
+    return PoseRequest(flat[:2].copy(), None, float(flat[2]) if len(flat) == 3 else None)
+
+
+def _candidates(
+    g: TraversableGraph, req: PoseRequest, radius: float
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Graph nodes within ``radius`` (xy) of the request, nearest first (at most _K)."""
+    tree = g.tree()
+    if tree is None:
+        return np.zeros(0, np.int64), np.zeros(0)
+    k = min(_K, g.n_nodes)
+    d, i = tree.query(req.xy, k=k, distance_upper_bound=radius)  # type: ignore[attr-defined]
+    d, i = np.atleast_1d(d), np.atleast_1d(i)
+    ok = np.isfinite(d)
+    return i[ok].astype(np.int64), d[ok]
+
+
+def _pick(g: TraversableGraph, req: PoseRequest, idx: NDArray[np.int64]) -> int:
+    """The candidate nearest in 3-D when z is known, else the first (nearest in xy)."""
+    if req.z is None or len(idx) == 1:
+        return int(idx[0])
+    d3 = np.hypot(np.hypot(*(g.pos[idx, :2] - req.xy).T), g.pos[idx, 2] - req.z)
+    return int(idx[int(np.argmin(d3))])
+
+
+def snap_start(g: TraversableGraph, req: PoseRequest, radius: float) -> int:
+    """Graph index of the start node: the nearest node within ``radius``, preferring
+    nodes with at least one edge (a lone node next to the start is usually a box top)."""
+    if g.n_nodes == 0:
+        raise StartNotOnMap("the map has no traversable nodes yet")
+    idx, _ = _candidates(g, req, radius)
+    if len(idx) == 0:
+        d, _ = g.tree().query(req.xy)  # type: ignore[attr-defined]
+        raise StartNotOnMap(
+            f"start ({req.xy[0]:.2f}, {req.xy[1]:.2f}) is {float(d):.2f} m from the nearest "
+            f"traversable node (snap radius {radius:.2f} m)"
+        )
+    connected = idx[(g.indptr[idx + 1] - g.indptr[idx]) > 0]
+    return _pick(g, req, connected if len(connected) else idx)
+
+
+def snap_goal(
+    g: TraversableGraph, req: PoseRequest, start: int, radius: float, clearance: float
+) -> tuple[int, bool]:
+    """(graph index, is_subgoal) of the goal.
+
+    1. A node of the start's component within ``radius``: the goal node.
+    2. Else an obstacle node within ``clearance``: ``GoalOccupied``.
+    3. Else a node of another component within ``radius``: ``NoPathFound``.
+    4. Else the goal is in unknown space: the sub-goal, the contour node of the start's
+       component nearest to the goal in xy.
+    """
+    comp = g.component[start]
+    idx, _ = _candidates(g, req, radius)
+    same = idx[g.component[idx] == comp]
+    if len(same):
+        return _pick(g, req, same), False
+    where = f"goal ({req.xy[0]:.2f}, {req.xy[1]:.2f})"
+    if len(g.obstacle_xy) and clearance > 0.0:
+        d_obst = np.min(np.hypot(*(g.obstacle_xy - req.xy).T))
+        if d_obst < clearance:
+            raise GoalOccupied(
+                f"{where} is {d_obst:.2f} m from an obstacle node (clearance {clearance:.2f} m)"
+            )
+    if len(idx):
+        raise NoPathFound(f"{where} is on the map but not reachable from the start")
+    members = np.flatnonzero(g.component == comp)
+    frontier = members[g.contour[members]]
+    pool = frontier if len(frontier) else members
+    d = np.hypot(*(g.pos[pool, :2] - req.xy).T)
+    return int(pool[int(np.argmin(d))]), True

@@ -1,0 +1,164 @@
+"""nav2_route-style tests on hand-built graphs with known costs and routes."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from topo_nav.maps import TopoMap
+from topo_nav.planners import (
+    NoPathFound,
+    PlannerParams,
+    available_planners,
+    get_planner,
+)
+
+GRAPH_PLANNERS = ("dijkstra", "astar", "networkx")
+
+
+@pytest.mark.parametrize("name", GRAPH_PLANNERS)
+def test_lattice_corner_to_corner_costs_the_manhattan_distance(
+    lattice4: TopoMap, name: str
+) -> None:
+    plan = get_planner(name).plan(lattice4, (0.0, 0.0), (3.0, 3.0))
+    assert plan.cost == pytest.approx(6.0)
+    assert plan.length == pytest.approx(6.0)
+    assert plan.node_ids[0] == 0 and plan.node_ids[-1] == 15
+    assert len(plan.node_ids) == 7
+    # every step moves to a lattice neighbour
+    steps = np.abs(np.diff(plan.positions[:, :2], axis=0)).sum(axis=1)
+    np.testing.assert_allclose(steps, 1.0)
+    assert plan.planner == name and not plan.subgoal
+    assert plan.planning_time > 0.0
+    assert plan.revision == lattice4.revision
+
+
+@pytest.mark.parametrize("name", GRAPH_PLANNERS)
+def test_blocking_an_edge_yields_the_next_best_route(name: str) -> None:
+    # a 4×1 strip 0-1-2-3 plus a detour 1-4-5-2 one metre above: blocking 1–2 costs +2 m
+    m = TopoMap(cell_size=1.0)
+    ids = [m.add_node((float(x), 0.0, 0.0), traversable=True) for x in range(4)]
+    up = [m.add_node((x, 1.0, 0.0), traversable=True) for x in (1.0, 2.0)]
+    for u, v in [(0, 1), (1, 2), (2, 3)]:
+        m.add_edge(ids[u], ids[v], ("pos", "tra"))
+    m.add_edge(ids[1], up[0], ("pos", "tra"))
+    m.add_edge(up[0], up[1], ("pos", "tra"))
+    m.add_edge(up[1], ids[2], ("pos", "tra"))
+    p = get_planner(name, PlannerParams(clearance=0.0))
+    direct = p.plan(m, (0, 0), (3, 0))
+    assert direct.node_ids.tolist() == [0, 1, 2, 3]
+    assert direct.cost == pytest.approx(3.0)
+    detour = p.plan(m, (0, 0), (3, 0), blocked_edges=frozenset({(ids[2], ids[1])}))
+    assert detour.node_ids.tolist() == [0, 1, 4, 5, 2, 3]
+    assert detour.cost == pytest.approx(5.0)
+    # blocking the detour's node as well leaves nothing
+    with pytest.raises(NoPathFound):
+        p.plan(m, (0, 0), (3, 0), blocked_edges=frozenset({(1, 2)}), blocked_nodes=frozenset({4}))
+    # the map itself is untouched by a blocked query
+    assert p.plan(m, (0, 0), (3, 0)).node_ids.tolist() == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize("name", GRAPH_PLANNERS)
+def test_the_impossible_direction_raises_no_path_found(two_islands: TopoMap, name: str) -> None:
+    p = get_planner(name)
+    assert p.plan(two_islands, (0, 0), (2, 0)).cost == pytest.approx(2.0)
+    with pytest.raises(NoPathFound, match="not reachable"):
+        p.plan(two_islands, (0, 0), (2, 5))
+    assert NoPathFound.nav2_code == 208
+
+
+def test_cost_model_matches_a_hand_computation() -> None:
+    # path a-b-c on a line; b is tilted 10°, c 5°, a flat; d hangs off b (flat)
+    m = TopoMap(cell_size=1.0)
+
+    def tilted(deg: float) -> tuple[float, float, float]:
+        return (math.sin(math.radians(deg)), 0.0, math.cos(math.radians(deg)))
+
+    a = m.add_node((0, 0, 0), normal=tilted(0), traversable=True)
+    b = m.add_node((1, 0, 0), normal=tilted(10), traversable=True)
+    c = m.add_node((2, 0, 0), normal=tilted(5), traversable=True)
+    d = m.add_node((1, 1, 0), normal=tilted(0), traversable=True)
+    for u, v in [(a, b), (b, c), (b, d)]:
+        m.add_edge(u, v, ("pos", "tra"))
+    r = {a: 0.0, b: 10 / 20, c: 5 / 20, d: 0.0}
+    alpha = 0.5
+    # edge a–b: neighbours of a or b without a, b = {c, d}
+    c_ab = 1.0 + alpha * (r[a] + r[b] + (r[c] + r[d]) / 2)
+    # edge b–c: {a, d}
+    c_bc = 1.0 + alpha * (r[b] + r[c] + (r[a] + r[d]) / 2)
+    for name in GRAPH_PLANNERS:
+        plan = get_planner(name, PlannerParams(alpha=alpha, clearance=0.0)).plan(m, (0, 0), (2, 0))
+        assert plan.node_ids.tolist() == [a, b, c]
+        assert plan.cost == pytest.approx(c_ab + c_bc, rel=1e-12)
+        assert plan.length == pytest.approx(2.0)
+
+
+def test_steep_and_untraversable_nodes_are_left_out() -> None:
+    # a 3-node strip with a 25° node in the middle (flagged traversable!) and a
+    # non-traversable bypass node: both are not in the graph, so no path
+    m = TopoMap(cell_size=1.0)
+    a = m.add_node((0, 0, 0), traversable=True)
+    s = m.add_node((1, 0, 0), normal=(math.sin(0.436), 0, math.cos(0.436)), traversable=True)
+    c = m.add_node((2, 0, 0), traversable=True)
+    w = m.add_node((1, 2, 0), traversable=False)
+    for u, v in [(a, s), (s, c), (a, w), (w, c)]:
+        m.add_edge(u, v, ("pos", "tra"))
+    p = get_planner("astar", PlannerParams(clearance=0.0))
+    with pytest.raises(NoPathFound):
+        p.plan(m, (0, 0), (2, 0))
+    # at a 30° limit the steep node is fine again
+    p30 = get_planner("astar", PlannerParams(clearance=0.0, max_slope_deg=30.0))
+    assert p30.plan(m, (0, 0), (2, 0)).node_ids.tolist() == [a, s, c]
+
+
+def test_nodes_within_the_clearance_of_an_obstacle_are_avoided() -> None:
+    # straight row y=0 passes 0.2 m from a wall node at (2, 0.2); a parallel row at
+    # y=-1 is clear. clearance 0.3 forces the detour, clearance 0.1 does not.
+    m = TopoMap(cell_size=1.0)
+    top = [m.add_node((float(x), 0.0, 0.0), traversable=True) for x in range(5)]
+    low = [m.add_node((float(x), -1.0, 0.0), traversable=True) for x in range(5)]
+    m.add_node((2.0, 0.2, 0.3), traversable=False)
+    for row in (top, low):
+        for u, v in itertools.pairwise(row):
+            m.add_edge(u, v, ("pos", "tra"))
+    m.add_edge(top[0], low[0], ("pos", "tra"))
+    m.add_edge(top[4], low[4], ("pos", "tra"))
+    tight = get_planner("astar", PlannerParams(clearance=0.1)).plan(m, (0, 0), (4, 0))
+    assert tight.node_ids.tolist() == top
+    safe = get_planner("astar", PlannerParams(clearance=0.3)).plan(m, (0, 0), (4, 0))
+    assert top[2] not in safe.node_ids.tolist()
+    assert safe.cost == pytest.approx(6.0)
+
+
+def test_a_node_path_ends_with_the_goal_yaw(lattice4: TopoMap) -> None:
+    plan = get_planner("astar").plan(lattice4, (0, 0, 0.0), (3, 0, 1.25))
+    assert plan.poses[-1, 2] == pytest.approx(1.25)
+    # yaw along the path elsewhere: the path runs along +x
+    np.testing.assert_allclose(plan.poses[:-1, 2], 0.0)
+    assert plan.node_ids.tolist() == [0, 1, 2, 3]
+
+
+def test_registry_lists_the_planners_and_refuses_unknown_names() -> None:
+    from topo_nav.planners import InvalidPlanner
+
+    assert set(available_planners()) == {"dijkstra", "astar", "networkx", "ompl"}
+    for name in available_planners():
+        assert get_planner(name).name == name
+    assert get_planner(params=PlannerParams(planner="dijkstra")).name == "dijkstra"
+    with pytest.raises(InvalidPlanner, match="available: dijkstra"):
+        get_planner("bfs")
+
+
+def test_planner_params_are_validated() -> None:
+    for bad in (
+        {"alpha": -1.0},
+        {"max_slope_deg": 95.0},
+        {"snap_radius": 0.0},
+        {"clearance": -0.1},
+        {"timeout_s": 0.0},
+    ):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            PlannerParams(**bad)  # type: ignore[arg-type]

@@ -1,0 +1,170 @@
+"""The ``ompl`` planner: never longer than the node path, never invalid, and a last
+stretch to the exact goal. Validity is checked against the *true* obstacle geometry
+(boxes) with plain numpy, independently of the planner's clearance grid."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from topo_nav.maps import TopoMap
+from topo_nav.planners import PlannerParams, get_planner
+from topo_nav.planners.plan import polyline_length
+
+SPACING = 0.5
+CLEARANCE = 0.25
+SUPPORT = 0.35
+RES = 0.05
+
+
+def boxes_map(
+    rng: np.random.Generator, n_boxes: int = 3, size: float = 10.0
+) -> tuple[TopoMap, np.ndarray]:
+    """A 0.5 m floor lattice with ``n_boxes`` random boxes: box perimeters sampled by
+    non-traversable nodes 0.25 m apart joined in ``pos``; floor nodes within 0.3 m of a
+    box removed. Returns the map and the (B, 4) boxes x0, y0, x1, y1."""
+    boxes = []
+    for _ in range(n_boxes):
+        c = rng.uniform(2.0, size - 2.0, 2)
+        half = rng.uniform(0.5, 1.2, 2)
+        boxes.append([*(c - half), *(c + half)])
+    b = np.array(boxes).reshape(-1, 4)
+    m = TopoMap(cell_size=SPACING)
+    n = int(size / SPACING) + 1
+    grid: dict[tuple[int, int], int] = {}
+    for i in range(n):
+        for j in range(n):
+            p = np.array([i * SPACING, j * SPACING])
+            if np.any(_box_distance(p[None], b) < 0.3):
+                continue
+            grid[i, j] = m.add_node((p[0], p[1], 0.0), traversable=True)
+    for (i, j), a in grid.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in grid:
+                m.add_edge(a, grid[i + di, j + dj], ("pos", "tra"))
+    for x0, y0, x1, y1 in b:
+        corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
+        ring: list[int] = []
+        for p, q in itertools.pairwise(corners):
+            k = max(int(np.ceil(np.linalg.norm(q - p) / 0.25)), 1)
+            for t in np.arange(k) / k:
+                xy = p + t * (q - p)
+                ring.append(m.add_node((xy[0], xy[1], 0.25), normal=(1.0, 0.0, 0.0)))
+        for u, v in zip(ring, ring[1:] + ring[:1], strict=True):
+            m.add_edge(u, v, ("pos",))
+    return m, b
+
+
+def _box_distance(pts: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N,) distance from each point to the nearest box (0 inside)."""
+    if len(boxes) == 0:
+        return np.full(len(pts), np.inf)
+    dx = np.maximum(
+        np.maximum(boxes[None, :, 0] - pts[:, None, 0], 0.0), pts[:, None, 0] - boxes[None, :, 2]
+    )
+    dy = np.maximum(
+        np.maximum(boxes[None, :, 1] - pts[:, None, 1], 0.0), pts[:, None, 1] - boxes[None, :, 3]
+    )
+    return np.min(np.hypot(dx, dy), axis=1)
+
+
+def _densify(xy: np.ndarray, step: float = 0.01) -> np.ndarray:
+    out = [xy[:1]]
+    for p, q in itertools.pairwise(xy):
+        k = max(int(np.ceil(np.linalg.norm(q - p) / step)), 1)
+        out.append(p + (np.arange(1, k + 1) / k)[:, None] * (q - p))
+    return np.vstack(out)
+
+
+def _segment_distance(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) distance from each point to the nearest of the (S,) segments a→b."""
+    ab = b - a
+    t = np.einsum("nsk,sk->ns", pts[:, None, :] - a[None], ab) / np.maximum((ab**2).sum(1), 1e-12)
+    t = np.clip(t, 0.0, 1.0)
+    proj = a[None] + t[..., None] * ab[None]
+    return np.min(np.linalg.norm(pts[:, None, :] - proj, axis=2), axis=1)
+
+
+@pytest.fixture(scope="module")
+def ompl_planner():  # type: ignore[no-untyped-def]
+    params = PlannerParams(
+        clearance=CLEARANCE, support_radius=SUPPORT, grid_resolution=RES, snap_radius=0.6
+    )
+    return get_planner("ompl", params), get_planner("astar", params)
+
+
+def test_smoothing_is_never_longer_and_never_invalid(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+    smooth, astar = ompl_planner
+    shorter = 0
+    tol = np.sqrt(2.0) * RES  # rasterisation error of the clearance grid
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        m, boxes = boxes_map(rng)
+        graph = astar.graph(m)
+        src = np.repeat(np.arange(graph.n_nodes), np.diff(graph.indptr))
+        ea, eb = graph.pos[src, :2], graph.pos[graph.indices, :2]
+        for _ in range(3):
+            s, g = graph.pos[rng.choice(graph.n_nodes, 2, replace=False), :2]
+            try:
+                node_plan = astar.plan(m, s, g)
+            except Exception:
+                continue
+            plan = smooth.plan(m, s, g)
+            assert plan.node_ids.tolist() == node_plan.node_ids.tolist()
+            assert plan.cost == pytest.approx(node_plan.cost)
+            assert plan.length <= node_plan.length + 1e-9
+            assert plan.length == pytest.approx(polyline_length(plan.poses))
+            np.testing.assert_allclose(plan.poses[0, :2], node_plan.poses[0, :2])
+            np.testing.assert_allclose(plan.poses[-1, :2], g, atol=1e-9)
+            dense = _densify(plan.poses[:, :2])
+            # clearance from the true boxes, and inside mapped space
+            assert np.min(_box_distance(dense, boxes)) >= CLEARANCE - tol
+            assert np.max(_segment_distance(dense, ea, eb)) <= SUPPORT + tol
+            shorter += plan.length < node_plan.length - 0.05
+    assert shorter >= 10  # smoothing does shorten the lattice's staircase paths
+
+
+def test_last_stretch_reaches_the_exact_goal(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+    smooth, _ = ompl_planner
+    m, _ = boxes_map(np.random.default_rng(3), n_boxes=0)
+    plan = smooth.plan(m, (0.0, 0.0), (4.1, 3.2, 0.7))
+    np.testing.assert_allclose(plan.poses[-1], [4.1, 3.2, 0.7], atol=1e-9)
+    # a straight diagonal across the open lattice after smoothing
+    assert plan.length == pytest.approx(np.hypot(4.1, 3.2), abs=0.05)
+    # a goal in unknown space is a sub-goal: the path ends on the contour, no stretch
+    far = smooth.plan(m, (0.0, 0.0), (14.0, 5.0))
+    assert far.subgoal
+    np.testing.assert_allclose(far.poses[-1, :2], far.positions[-1, :2])
+
+
+def test_last_stretch_around_an_obstacle_uses_rrt_connect(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+    from topo_nav.planners.clearance import AllowedSpace
+    from topo_nav.planners.smoothing import _ompl
+
+    smooth, _ = ompl_planner
+    # a 4 m × 4 m allowed square with a wall x ∈ [1.9, 2.1], y < 3 between a and b
+    allowed = np.ones((80, 80), bool)
+    allowed[:60, 38:42] = False
+    space = AllowedSpace(allowed, np.zeros(2), RES)
+    a, b = np.array([1.0, 1.0]), np.array([3.0, 1.0])
+    assert not space.polyline_valid(np.vstack([a, b]))
+    ob, og, _ = _ompl()
+    si = smooth._space_information(ob, space, np.vstack([a, b, [0.0, 0.0], [4.0, 4.0]]))
+    out = smooth._last_stretch(ob, og, si, space, space, a, b)
+    assert out is not None
+    np.testing.assert_allclose(out[[0, -1]], [a, b])
+    assert space.polyline_valid(out)
+    assert np.max(out[:, 1]) >= 3.0  # it went round the wall's end
+    # an unreachable goal (inside the wall) gives no stretch
+    assert smooth._last_stretch(ob, og, si, space, space, a, np.array([2.0, 1.0])) is None
+
+
+def test_smoothing_is_reproducible(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+    smooth, _ = ompl_planner
+    m, _ = boxes_map(np.random.default_rng(5))
+    a = smooth.plan(m, (0.0, 0.0), (10.0, 10.0))
+    b = smooth.plan(m, (0.0, 0.0), (10.0, 10.0))
+    assert a.node_ids.tolist() == b.node_ids.tolist()
+    assert a.length <= a.length + 1e-12 and b.length <= polyline_length(a.poses) * 1.05

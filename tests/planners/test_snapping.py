@@ -1,0 +1,177 @@
+"""Start/goal snapping, the sub-goal for goals in unknown space, and bad requests."""
+
+from __future__ import annotations
+
+import itertools
+import threading
+
+import numpy as np
+import pytest
+
+from topo_nav.maps import TopoMap
+from topo_nav.planners import (
+    CancelToken,
+    GoalNotOnMap,
+    GoalOccupied,
+    PlannerParams,
+    PlanningCancelled,
+    PlanningTimedOut,
+    StartNotOnMap,
+    get_planner,
+)
+from topo_nav.planners.synthetic import lattice_map
+
+
+def test_start_and_goal_snap_to_the_nearest_traversable_node(lattice4: TopoMap) -> None:
+    plan = get_planner("astar").plan(lattice4, (0.3, -0.2), (2.8, 3.4))
+    assert plan.node_ids[0] == 0  # (0, 0)
+    assert plan.node_ids[-1] == 15  # (3, 3)
+    assert not plan.subgoal
+    np.testing.assert_allclose(plan.goal, [2.8, 3.4])
+
+
+def test_a_4x4_pose_snaps_in_3d_and_gives_the_yaw() -> None:
+    # two floors at z=0 and z=2 over the same xy; a 4×4 start at z=2 picks the upper one
+    m = TopoMap(cell_size=1.0)
+    low = [m.add_node((float(x), 0.0, 0.0), traversable=True) for x in range(3)]
+    high = [m.add_node((float(x), 0.0, 2.0), traversable=True) for x in range(3)]
+    for row in (low, high):
+        for u, v in itertools.pairwise(row):
+            m.add_edge(u, v, ("pos", "tra"))
+    start = np.eye(4)
+    start[:3, 3] = [0.1, 0.0, 2.0]
+    goal = np.eye(4)
+    goal[:3, 3] = [2.0, 0.0, 2.0]
+    c, s = np.cos(0.5), np.sin(0.5)
+    goal[:2, :2] = [[c, -s], [s, c]]
+    plan = get_planner("astar", PlannerParams(clearance=0.0)).plan(m, start, goal)
+    assert plan.node_ids.tolist() == high
+    assert plan.poses[-1, 2] == pytest.approx(0.5)
+
+
+def test_start_off_the_map_raises_start_not_on_map(lattice4: TopoMap) -> None:
+    with pytest.raises(StartNotOnMap, match=r"start \(10.00, 10.00\) is .* m from"):
+        get_planner("astar").plan(lattice4, (10.0, 10.0), (0.0, 0.0))
+
+
+def test_goal_in_unknown_space_goes_to_the_nearest_contour_node(lattice4: TopoMap) -> None:
+    # (7, 1.2) is 4 m right of the lattice: the sub-goal is the contour node (3, 1)
+    plan = get_planner("astar").plan(lattice4, (0.0, 1.0), (7.0, 1.2))
+    assert plan.subgoal
+    np.testing.assert_allclose(plan.positions[-1], [3.0, 1.0, 0.0])
+    assert plan.cost == pytest.approx(3.0)
+
+
+def test_the_sub_goal_is_reachable_from_the_start(two_islands: TopoMap) -> None:
+    # the goal is nearest to island B, but only island A is reachable: its contour node
+    # nearest to the goal is chosen
+    plan = get_planner("astar").plan(two_islands, (0.0, 0.0), (4.0, 7.0))
+    assert plan.subgoal
+    np.testing.assert_allclose(plan.positions[-1], [2.0, 0.0, 0.0])
+
+
+def test_contour_candidates_are_the_maps_flags_and_the_angular_gap_rule() -> None:
+    # 5×5 lattice: the 16 border nodes leave a gap ≥ 135° (corners 270°, sides 180°);
+    # the 9 interior nodes have neighbours every 90°. The learner's flag on the centre
+    # node (id 12) adds it to the sub-goal candidates.
+    m = lattice_map(5)
+    graph = get_planner("astar").graph(m)  # type: ignore[attr-defined]
+    border = {i for i in range(25) if i % 5 in (0, 4) or i // 5 in (0, 4)}
+    assert set(graph.ids[graph.contour].tolist()) == border
+    m.set_flags([12], contour=True)
+    graph = get_planner("astar").graph(m)  # type: ignore[attr-defined]
+    assert set(graph.ids[graph.contour].tolist()) == border | {12}
+
+
+def test_goal_next_to_an_obstacle_is_occupied() -> None:
+    m = TopoMap(cell_size=1.0)
+    row = [m.add_node((float(x), 0.0, 0.0), traversable=True) for x in range(3)]
+    for u, v in itertools.pairwise(row):
+        m.add_edge(u, v, ("pos", "tra"))
+    m.add_node((5.0, 0.0, 0.4), traversable=False)  # a post in unknown surroundings
+    with pytest.raises(GoalOccupied, match="obstacle"):
+        get_planner("astar", PlannerParams(clearance=0.3)).plan(m, (0, 0), (5.1, 0.0))
+    # a ceiling node 3 m above is not an obstacle to the goal below it
+    m2 = TopoMap(cell_size=1.0)
+    ids = [m2.add_node((float(x), 0.0, 0.0), traversable=True) for x in range(3)]
+    for u, v in itertools.pairwise(ids):
+        m2.add_edge(u, v, ("pos", "tra"))
+    m2.add_node((2.0, 0.1, 3.0), traversable=False)
+    plan = get_planner("astar", PlannerParams(clearance=0.3)).plan(m2, (0, 0), (2.0, 0.1))
+    assert plan.node_ids[-1] == ids[2]
+
+
+@pytest.mark.parametrize(
+    "goal", [(np.nan, 0.0), (0.0, np.inf), (1.0,), (1.0, 2.0, 3.0, 4.0), "here", np.eye(3)]
+)
+def test_bad_goals_raise_goal_not_on_map(lattice4: TopoMap, goal: object) -> None:
+    with pytest.raises(GoalNotOnMap):
+        get_planner("astar").plan(lattice4, (0.0, 0.0), goal)  # type: ignore[arg-type]
+
+
+def test_an_empty_map_raises_start_not_on_map() -> None:
+    with pytest.raises(StartNotOnMap, match="no traversable nodes"):
+        get_planner("dijkstra").plan(TopoMap(), (0.0, 0.0), (1.0, 0.0))
+
+
+def test_the_plan_follows_map_changes(lattice4: TopoMap) -> None:
+    p = get_planner("astar")
+    first = p.plan(lattice4, (0, 0), (3, 0))
+    assert first.node_ids.tolist() == [0, 1, 2, 3]
+    lattice4.remove_node(2)  # the graph cache notices the new revision
+    second = p.plan(lattice4, (0, 0), (3, 0))
+    assert 2 not in second.node_ids.tolist()
+    assert second.cost == pytest.approx(5.0)
+    assert second.revision > first.revision
+
+
+class _CancelAfterPolls(CancelToken):
+    """Reports cancelled from its ``n``-th poll on (polls happen between search slices)."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.polls = 0
+        self.n = n
+
+    @property
+    def cancelled(self) -> bool:
+        self.polls += 1
+        return self.polls >= self.n or super().cancelled
+
+
+def test_cancel_before_and_during_the_search() -> None:
+    m = lattice_map(400)  # 160 000 nodes: a corner-to-corner search spans many slices
+    p = get_planner("dijkstra")
+    token = CancelToken()
+    token.cancel()
+    with pytest.raises(PlanningCancelled):
+        p.plan(m, (0, 0), (399, 399), cancel=token)
+    during = _CancelAfterPolls(2)  # poll 1 before the search, poll 2 after slice one
+    with pytest.raises(PlanningCancelled):
+        p.plan(m, (0, 0), (399, 399), cancel=during)
+    assert during.polls == 2
+    # the workspace is fine after an interrupted search
+    assert p.plan(m, (0, 0), (3, 0)).cost == pytest.approx(3.0)
+
+
+def test_a_search_past_its_budget_times_out() -> None:
+    m = lattice_map(400)
+    p = get_planner("dijkstra", PlannerParams(timeout_s=1e-9))
+    with pytest.raises(PlanningTimedOut):
+        p.plan(m, (0, 0), (399, 399))
+
+
+def test_planning_from_two_threads_gives_the_same_answers(lattice4: TopoMap) -> None:
+    p = get_planner("astar")
+    results: list[float] = []
+
+    def work() -> None:
+        for _ in range(50):
+            results.append(p.plan(lattice4, (0, 0), (3, 3)).cost)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results == [6.0] * 100

@@ -56,7 +56,7 @@ class BagSpec:
 
 def _time(ts: Any, t: float) -> Any:
     sec = int(np.floor(t))
-    return ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)))
+    return ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((t - sec) * 1e9))
 
 
 def _header(ts: Any, t: float, frame_id: str, ros1: bool) -> Any:

@@ -120,7 +120,7 @@ def test_broken_pcd(tmp_path: Path, cloud: np.ndarray, mutate, fragment: str) ->
     header, body = mutate(_pcd_header(len(cloud), "binary"), cloud.astype("<f4").tobytes())
     path = tmp_path / "bad.pcd"
     path.write_bytes(header + body)
-    with pytest.raises(ScanFileError, match="bad.pcd") as info:
+    with pytest.raises(ScanFileError, match=r"bad\.pcd") as info:
         read_scan(path)
     assert fragment in str(info.value)
 

@@ -1,0 +1,131 @@
+"""Test harness for real DDS between processes on loopback.
+
+``free_domain`` gives each test its own ``ROS_DOMAIN_ID``; ``NodeProcess`` runs a
+``topo-nav`` command in a child process (logs to files, SIGINT then SIGKILL on stop);
+``Client`` is an rclpy node in a fresh ``Context`` whose executor spins in a daemon
+thread, with message logs and deadline-polled waits (never bare sleeps).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+LOOPBACK_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}
+ENTRY = "import sys; from topo_nav.cli import main; sys.exit(main(sys.argv[1:]))"
+_counter = [0]
+
+
+def free_domain() -> int:
+    """A domain id in [1, 100] unlikely to collide with another test run on this host."""
+    _counter[0] += 1
+    return 1 + (os.getpid() * 7 + _counter[0] * 13) % 100
+
+
+def wait_until(pred: Callable[[], Any], timeout: float, what: str, poll: float = 0.05) -> Any:
+    """Poll ``pred`` until truthy or the deadline; returns its value or fails naming ``what``."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = pred()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(poll)
+
+
+class NodeProcess:
+    """``topo-nav <args>`` in its own process group, on domain ``domain``."""
+
+    def __init__(self, args: list[str], *, domain: int, log_dir: Path, name: str) -> None:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1", **LOOPBACK_ENV)
+        self.log = log_dir / f"{name}.log"
+        self._fh = self.log.open("w")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", ENTRY, *args],
+            env=env,
+            stdout=self._fh,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self.name = name
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def text(self) -> str:
+        self._fh.flush()
+        return self.log.read_text(errors="replace")
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._fh.close()
+        return int(self.proc.returncode)
+
+
+class Client:
+    """A test-side rclpy node; ``topic(name, type, qos)`` starts recording a topic."""
+
+    def __init__(self, domain: int, name: str = "test_client") -> None:
+        for k, v in LOOPBACK_ENV.items():
+            os.environ[k] = v
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.messages: dict[str, list[tuple[float, Any]]] = {}
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:  # the context was shut down under the executor
+            return
+
+    def topic(self, name: str, msg_type: Any, qos: Any) -> list[tuple[float, Any]]:
+        log: list[tuple[float, Any]] = []
+        self.messages[name] = log
+
+        def record(msg: Any) -> None:
+            with self._lock:
+                log.append((time.time(), msg))
+
+        self.node.create_subscription(msg_type, name, record, qos)
+        return log
+
+    def last(self, name: str) -> Any:
+        with self._lock:
+            log = self.messages[name]
+            return log[-1][1] if log else None
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
+        cli = self.node.create_client(srv_type, name)
+        wait_until(cli.service_is_ready, timeout, f"service {name}")
+        fut = cli.call_async(request)
+        wait_until(fut.done, timeout, f"reply of {name}")
+        return fut.result()
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+        self._thread.join(2.0)

@@ -1,0 +1,112 @@
+"""``topo-nav ros2`` (the navigation node) and ``topo-nav ros2-sim`` (the simulator node).
+
+Both take ROS 2 arguments after ``--ros-args`` (remaps, ``-p name:=value``,
+``--params-file``), the DDS domain from ``ROS_DOMAIN_ID`` and run until SIGINT/SIGTERM.
+rclpy is imported inside the commands, so ``topo-nav --help`` does not need it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from topo_nav.cli import app
+from topo_nav.errors import ConfigError, OptionalDependencyError
+
+PASSTHROUGH = {"allow_extra_args": True, "ignore_unknown_options": True}
+
+
+def _ros_args(params: Path | None, extra: list[str]) -> list[str]:
+    """argv for rclpy: ``--params FILE`` becomes ``--ros-args --params-file FILE``."""
+    out = ["topo-nav"]
+    if params is not None:
+        if not params.is_file():
+            raise ConfigError(f"{params}: ROS 2 params file not found")
+        out += ["--ros-args", "--params-file", str(params), "--"]
+    if extra and extra[0] != "--ros-args":
+        raise ConfigError(f"unexpected argument {extra[0]!r} (ROS 2 arguments go after --ros-args)")
+    return out + extra
+
+
+def spin(make_node: Callable[[Any], Any], argv: list[str], threads: int = 4) -> None:
+    """Create a node in a fresh context and spin it until shutdown (SIGINT/SIGTERM)."""
+    try:
+        import rclpy
+        from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    except ImportError:
+        raise OptionalDependencyError("rclpy", "ros2") from None
+    from rclpy._rclpy_pybind11 import RCLError
+
+    context = rclpy.Context()
+    try:
+        rclpy.init(args=argv, context=context)
+    except RCLError as exc:  # unparsable --ros-args / params file
+        raise ConfigError(f"ROS 2 arguments: {str(exc).splitlines()[0]}") from None
+    node = None
+    executor = MultiThreadedExecutor(num_threads=threads, context=context)
+    try:
+        node = make_node(context)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=2.0)
+        if node is not None:
+            node.destroy_node()
+        context.try_shutdown()
+
+
+@app.command("ros2", context_settings=PASSTHROUGH)
+def ros2(
+    ctx: typer.Context,
+    robot: Annotated[str, typer.Option(help="Robot profile: crawler, diablo or a YAML path.")] = (
+        "crawler"
+    ),
+    params: Annotated[
+        Path | None, typer.Option(help="ROS 2 params YAML (topo_nav: ros__parameters: ...).")
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option(help="topo-nav config YAML (learners, planner, navigator).")
+    ] = None,
+) -> None:
+    """Run the topo-nav ROS 2 node: map cloud_registered + Odometry, plan, drive cmd_vel."""
+    from topo_nav.config import Config, load_config
+    from topo_nav.robots import load_profile
+
+    profile = load_profile(robot)
+    cfg = load_config(config) if config is not None else Config(robot=robot)
+    argv = _ros_args(params, list(ctx.args))
+
+    def make(context: Any) -> Any:
+        from topo_nav.bridges.ros2.node import NavNode
+
+        return NavNode(robot=profile, config=cfg, context=context)
+
+    spin(make, argv)
+
+
+@app.command("ros2-sim", context_settings=PASSTHROUGH)
+def ros2_sim(
+    ctx: typer.Context,
+    world: Annotated[str, typer.Option(help="World: a built-in name or a YAML path.")],
+    robot: Annotated[str | None, typer.Option(help="Robot profile (default: the world's).")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the sensor model and noise.")] = 0,
+    params: Annotated[Path | None, typer.Option(help="ROS 2 params YAML.")] = None,
+) -> None:
+    """Run the simulator as a ROS 2 node publishing cloud_registered + Odometry."""
+    from topo_nav.sim import Simulator, load_world
+
+    w = load_world(world)
+    argv = _ros_args(params, list(ctx.args))
+
+    def make(context: Any) -> Any:
+        from topo_nav.bridges.ros2.sim_node import SimNode
+
+        sim = Simulator(w, profile=robot, seed=seed) if robot else Simulator(w, seed=seed)
+        return SimNode(sim=sim, world=w, context=context)
+
+    spin(make, argv, threads=2)

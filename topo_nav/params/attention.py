@@ -9,46 +9,61 @@ from topo_nav.dataclass_io import check
 
 @dataclass(frozen=True)
 class AttentionParams:
-    """Planar-deviation attention (Eq. 3–6) and attention relearning.
+    """Planar-deviation attention (Eq. 3–6) and attention relearning (§3.4).
 
     Attributes:
-        enabled: run attention detection and relearning.
-        r_pos: xy radius (m) of the point subset S_i around node i (Eq. 3).
-        th_dev: |signed distance| to the node plane (m) above which a point deviates (Eq. 5).
-        th_num: a node is an attention node when at least this many points deviate (Eq. 6).
-        r_pos_att: lowered insertion radius (m) near attention nodes (r_pos_att < r_pos).
-        relearn_share: share of each frame's samples drawn near attention nodes.
+        enabled: detect attention nodes, relearn around them and gaze. ``False`` is the
+            paper's "without attention" condition (plain GNG-DT).
+        r_pos: xy radius (m) of the point subset S_i around node i (Eq. 3); ``None``
+            takes the GNG-DT insertion radius ``gng_dt.r_pos``, as the paper uses one
+            r_pos for both.
+        th_dev: a point deviates when |n_i·(x − h_i)| > th_dev (m, Eq. 5). Must sit above
+            the sensor's height noise and below the smallest obstacle worth finding.
+            Default 0.03.
+        th_num: node i is an attention node when |D_i| ≥ th_num (Eq. 6). Default 5.
+        r_pos_att: the lowered insertion radius (m) for samples near attention nodes
+            (r_pos_att < r_pos). Near the robot's climbable step, so a protrusion that
+            matters gets a node of its own. Default 0.05.
+        relearn_share: share of each frame's samples drawn from points near attention
+            nodes (the rest uniformly from the window). Default 0.3.
         relearn_radius: points within this xy distance (m) of an attention node are
-            "near" it for relearning.
+            "near" it (priority sampling and r_pos_att). Default 0.12.
     """
 
     enabled: bool = True
-    r_pos: float = 0.15
-    th_dev: float = 0.025
+    r_pos: float | None = None
+    th_dev: float = 0.03
     th_num: int = 5
     r_pos_att: float = 0.05
     relearn_share: float = 0.3
-    relearn_radius: float = 0.25
+    relearn_radius: float = 0.12
 
     def __post_init__(self) -> None:
-        check(self.r_pos > 0.0, "r_pos", "must be > 0")
+        if self.r_pos is not None:
+            check(self.r_pos > 0.0, "r_pos", "must be > 0")
+            check(self.r_pos_att < self.r_pos, "r_pos_att", "must be < r_pos")
         check(self.th_dev > 0.0, "th_dev", "must be > 0")
         check(self.th_num >= 1, "th_num", "must be >= 1")
-        check(0.0 < self.r_pos_att < self.r_pos, "r_pos_att", "must be in (0, r_pos)")
+        check(self.r_pos_att > 0.0, "r_pos_att", "must be > 0")
         check(0.0 <= self.relearn_share < 1.0, "relearn_share", "must be in [0, 1)")
         check(self.relearn_radius > 0.0, "relearn_radius", "must be > 0")
 
 
 @dataclass(frozen=True)
 class GazeParams:
-    """Active pitch gaze: nominal pitch, gaze pitch within ``trigger_distance`` of attention.
+    """Active pitch gaze (§3.4): nominal pitch, gaze pitch near attention nodes.
 
     Attributes:
-        nominal_deg, gaze_deg: pitch commands (deg, positive looks down).
-        trigger_distance: gaze when an attention node is within this distance (m).
-        hysteresis: release only beyond ``trigger_distance + hysteresis`` (m).
-        max_rate_deg_s: pitch command rate limit (deg/s).
-        min_hold_s: minimum time (s) between two switches of the gaze state.
+        nominal_deg: pitch command (deg, positive looks down) in normal operation. 0.
+        gaze_deg: pitch command (deg) while gazing at an attention node. 15.
+        trigger_distance: start gazing when an attention node is within this xy
+            distance (m) of the robot base. 0.5.
+        hysteresis: stop gazing only when no attention node is within
+            ``trigger_distance + hysteresis`` (m), so a node at the threshold does not
+            make the pitch chatter. 0.1.
+        max_rate_deg_s: the pitch command moves at most this fast (deg/s); the profile's
+            own limit applies too (the slower wins). 30.
+        min_hold_s: minimum time (s) between two switches of the gaze state. 0.5.
     """
 
     nominal_deg: float = 0.0
@@ -59,6 +74,8 @@ class GazeParams:
     min_hold_s: float = 0.5
 
     def __post_init__(self) -> None:
+        check(-90.0 < self.nominal_deg < 90.0, "nominal_deg", "must be in (-90, 90)")
+        check(-90.0 < self.gaze_deg < 90.0, "gaze_deg", "must be in (-90, 90)")
         check(self.trigger_distance > 0.0, "trigger_distance", "must be > 0")
         check(self.hysteresis >= 0.0, "hysteresis", "must be >= 0")
         check(self.max_rate_deg_s > 0.0, "max_rate_deg_s", "must be > 0")

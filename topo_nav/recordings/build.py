@@ -1,8 +1,8 @@
 """Feed a recording to a mapper, frame by frame, and sum up what happened.
 
 ``run_build`` is the engine of ``topo-nav map build --bag/--pcd-dir``: it turns each
-``Scan`` into a ``Frame`` (``FrameMaker``), drops NaN points (``FrameSanitizer``),
-hands the frame to the mapper, logs the scan, pose and (every ``map_every`` frames)
+``Scan`` into a ``Frame`` (``FrameMaker``), hands it to the mapper (which sanitizes
+and may refuse it), logs the scan, pose, free area and (every ``map_every`` frames)
 the map to a ``Viz``, and returns a ``BuildSummary`` with throughput figures measured
 over the whole loop (reading and decoding included) and over the mapper alone.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -19,12 +19,16 @@ import numpy as np
 from topo_nav.frame import Frame
 from topo_nav.maps import TOPOLOGIES, TopoMap
 from topo_nav.recordings.frames import FrameMaker, Scan
-from topo_nav.sanitize import FrameSanitizer
 from topo_nav.viz import NullViz, Viz
 
 
 class Mapper(Protocol):
-    """What ``run_build`` drives (``topo_nav.mapping.GlobalMapper`` is one)."""
+    """What ``run_build`` drives (``topo_nav.mapping.GlobalMapper`` is one): ``process``
+    returns ``None`` for a refused frame, else an update (its ``free_area``, (K, 2) xy
+    or ``None``, is drawn when present)."""
+
+    @property
+    def map_(self) -> TopoMap: ...
 
     def process(self, frame: Frame) -> Any: ...
 
@@ -53,6 +57,7 @@ class BuildSummary:
     sensor_height_m: float | None = None
     sensor_height_source: str = ""
     dropped: dict[str, int] = field(default_factory=dict)
+    refused_by: dict[str, int] = field(default_factory=dict)
     source: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -90,7 +95,6 @@ def run_build(
     scans: Iterable[Scan],
     maker: FrameMaker,
     mapper: Mapper,
-    get_map: Callable[[], TopoMap],
     *,
     viz: Viz | None = None,
     on_frame: Callable[[int], None] | None = None,
@@ -104,8 +108,7 @@ def run_build(
     Args:
         scans: a ``BagRecording`` or ``ScanSequence`` (anything yielding ``Scan``).
         maker: scan → frame (base pose from the sensor pose).
-        mapper: has ``process(frame)``.
-        get_map: returns the mapper's current map (for figures and the viz).
+        mapper: has ``process(frame)`` (which sanitizes) and ``map_``.
         viz: where to log (scan, pose, map); ``None`` logs nothing.
         on_frame: called with the scan index after each scan (progress bars).
         max_frames: stop after this many learned frames.
@@ -115,7 +118,6 @@ def run_build(
     """
     viz = viz if viz is not None else NullViz()
     rng = np.random.default_rng(seed)
-    sanitizer = FrameSanitizer()
     summary = BuildSummary()
     t_start = time.perf_counter()
     for scan in scans:
@@ -124,32 +126,28 @@ def run_build(
         frame = maker(scan)
         if max_points is not None and len(frame) > max_points:
             keep = np.sort(rng.choice(len(frame), size=max_points, replace=False))
-            frame = Frame(
-                points=frame.points[keep],
-                pose=frame.pose,
-                stamp=frame.stamp,
-                robot_id=frame.robot_id,
-                sensor_pose=frame.sensor_pose,
-                frame_id=frame.frame_id,
-            )
-        clean = sanitizer.clean(frame)
-        if clean is None:
+            frame = replace(frame, points=frame.points[keep])
+        t0 = time.perf_counter()
+        update = mapper.process(frame)
+        summary.mapper_seconds += time.perf_counter() - t0
+        if update is None:
             summary.frames_refused += 1
         else:
-            t0 = time.perf_counter()
-            mapper.process(clean)
-            summary.mapper_seconds += time.perf_counter() - t0
             summary.frames += 1
-            summary.points += len(clean)
-            viz.set_time(clean.stamp, frame=scan.index)
-            viz.log_frame(clean)
-            viz.log_pose(clean.pose, maker.robot.footprint)
+            summary.points += len(frame)
+            viz.set_time(frame.stamp, frame=scan.index)
+            viz.log_frame(frame)
+            viz.log_pose(frame.pose, maker.robot.footprint)
+            polygon = getattr(update, "free_area", None)
+            if polygon is not None and len(polygon) >= 3:
+                viz.log_free_area(polygon, z=float(frame.pose[2, 3]))
+            viz.log_scalar("nodes", len(mapper.map_))
             if summary.frames % map_every == 0:
-                viz.log_map(get_map())
+                viz.log_map(mapper.map_)
         if on_frame is not None:
             on_frame(scan.index)
     summary.seconds = time.perf_counter() - t_start
-    m = get_map()
+    m = mapper.map_
     if summary.frames and summary.frames % map_every:
         viz.log_map(m)
     summary.nodes, summary.edges, summary.traversable_share = map_figures(m)
@@ -161,7 +159,10 @@ def run_build(
         summary.mapper_points_per_s = summary.points / summary.mapper_seconds
     summary.sensor_height_m = maker.sensor_height
     summary.sensor_height_source = maker.height_source
-    summary.dropped = sanitizer.report.as_dict()
+    stats = getattr(mapper, "stats", None)
+    if isinstance(stats, dict):
+        summary.dropped = dict(stats.get("points_dropped", {}))
+        summary.refused_by = dict(stats.get("frames_refused", {}))
     describe = getattr(scans, "describe", None)
     if callable(describe):
         summary.source = describe()

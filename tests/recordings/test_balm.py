@@ -1,0 +1,65 @@
+"""The BALM hall: a real 64-beam LiDAR recording (45 scans, FAST-LIO topics) in, a map
+out, scored against the floor and wall planes fitted to the recording's own points.
+
+The map is built through the public path: ``open_recording`` → ``FrameMaker`` →
+``GlobalMapper.process`` (``run_build``), with every point of every scan (no
+subsampling). Figures measured on this machine (seed 0): floor nodes 98.0 %
+traversable, wall nodes 96.6 % not traversable; the bounds below leave room for float
+differences between machines, not for a different algorithm.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.recordings.planes import classify_nodes, floor_and_walls
+from topo_nav.mapping import GlobalMapper
+from topo_nav.recordings import FrameMaker, open_recording, run_build
+from topo_nav.robots import load_profile
+
+BALM = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "balm_hall_fastlio"
+
+
+@pytest.fixture(scope="module")
+def balm() -> Path:
+    if not (BALM / "metadata.yaml").is_file():
+        pytest.fail(f"the BALM recording is missing: {BALM} (shared/ must sit beside the repo)")
+    return BALM
+
+
+def test_balm_hall_floor_traversable_walls_not(balm: Path) -> None:
+    rec = open_recording(bag=balm)
+    assert len(rec) == 45
+    robot = load_profile("crawler")
+    maker = FrameMaker(robot=robot, frame_id=rec.world_frame)
+    mapper = GlobalMapper(robot=robot, seed=0, frame_id=rec.world_frame)
+    summary = run_build(rec, maker, mapper)
+    m = mapper.map_
+    m.check()
+    assert summary.frames == 45 and summary.frames_refused == 0
+    assert summary.points > 3_000_000
+    assert m.frame_id == "camera_init"
+    # the hand-held sensor is 1.5-2.0 m above the floor (measured per scan)
+    assert min(maker.heights) > 1.4 and max(maker.heights) < 2.1
+
+    scans = list(rec)
+    pts = np.vstack([s.points[::8] for s in scans]).astype(np.float64)
+    lowest_sensor = min(s.sensor_pose[2, 3] for s in scans)
+    floor, walls, floor_pts = floor_and_walls(pts, lowest_sensor - 0.8, np.random.default_rng(0))
+    assert np.degrees(np.arccos(floor.normal[2])) < 5.0  # world z is (nearly) up
+    assert len(walls) >= 2
+    floor_nodes, wall_nodes = classify_nodes(m.positions, floor, walls, floor_pts)
+    trav = m.traversable
+    assert floor_nodes.sum() > 1000 and wall_nodes.sum() > 300
+    floor_share = float(trav[floor_nodes].mean())
+    wall_share = float((~trav[wall_nodes]).mean())
+    print(
+        f"BALM: floor nodes {floor_nodes.sum()} traversable {floor_share:.3f}; wall nodes "
+        f"{wall_nodes.sum()} non-traversable {wall_share:.3f}; "
+        f"{summary.frames_per_s:.2f} frames/s, {summary.points_per_s:,.0f} points/s"
+    )
+    assert floor_share >= 0.95
+    assert wall_share >= 0.92

@@ -216,8 +216,9 @@ def _buffer(data: Any) -> NDArray[np.uint8]:
         return np.frombuffer(memoryview(data).cast("B"), dtype=np.uint8)  # array.array('B')
     if isinstance(data, (list, tuple)):
         arr = np.asarray(data)
-        if arr.ndim == 1 and (arr.size == 0 or (arr.dtype.kind in "iu" and arr.min() >= 0
-                                                and arr.max() <= 255)):  # fmt: skip
+        if arr.ndim == 1 and (
+            arr.size == 0 or (arr.dtype.kind in "iu" and arr.min() >= 0 and arr.max() <= 255)
+        ):
             return arr.astype(np.uint8)
     raise PointCloudError(f"PointCloud2 data is not a byte buffer ({type(data).__name__})")
 

@@ -11,7 +11,8 @@ Edge cost (Toda & Masuyama, IEEE Access 2024, Eq. 15–18; DESIGN §4.3)::
 
 with d_ij the 3-D distance, deg_i = acos(n_i·z) and N the ``tra`` neighbours. A node
 steeper than deg_max has R = ∞ and is left out of the graph, as is a node closer than
-the clearance (in xy) to an obstacle node. Every cost is ≥ d_ij, so the Euclidean
+the clearance (in xy) to an obstacle node and an edge whose segment passes closer than
+the clearance to one. Every cost is ≥ d_ij, so the Euclidean
 distance is an admissible, consistent A* heuristic.
 """
 
@@ -168,6 +169,54 @@ def _clearance_blocked(
     return blocked
 
 
+def _edge_blocked(
+    indptr: NDArray[np.int64],
+    indices: NDArray[np.int32],
+    pos: NDArray[np.float64],
+    obstacle_pos: NDArray[np.float64],
+    clearance: float,
+    body: Embodiment,
+) -> NDArray[np.bool_]:
+    """(E2,) True for CSR entries whose segment passes closer than ``clearance`` (xy) to
+    an obstacle node in the body band of its lower end: both ends can be clear of a wall
+    node while the straight line between them grazes it."""
+    from scipy.spatial import cKDTree
+
+    blocked = np.zeros(len(indices), bool)
+    if clearance <= 0.0 or len(obstacle_pos) == 0 or len(indices) == 0:
+        return blocked
+    src = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    one_way = np.flatnonzero(src < indices)
+    a, b = pos[src[one_way]], pos[indices[one_way]]
+    mid = 0.5 * (a[:, :2] + b[:, :2])
+    half = 0.5 * np.hypot(*(b[:, :2] - a[:, :2]).T)
+    pairs = cKDTree(mid).sparse_distance_matrix(
+        cKDTree(obstacle_pos[:, :2]), clearance + float(half.max()), output_type="ndarray"
+    )
+    e, o = pairs["i"], pairs["j"]
+    if len(e) == 0:
+        return blocked
+    pa, pb, q = a[e, :2], b[e, :2], obstacle_pos[o, :2]
+    ab = pb - pa
+    t = np.clip(
+        np.einsum("ij,ij->i", q - pa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+        0.0,
+        1.0,
+    )
+    d = np.hypot(*(q - (pa + t[:, None] * ab)).T)
+    dz = obstacle_pos[o, 2] - np.minimum(a[e, 2], b[e, 2])
+    hit = (d < clearance) & (dz >= -body.max_step_height) & (dz <= body.height)
+    bad = np.unique(one_way[e[hit]])
+    if len(bad):
+        blocked[bad] = True
+        # the reverse entries of the same edges
+        us, vs = src[bad], indices[bad]
+        for u, v in zip(vs.tolist(), us.tolist(), strict=True):
+            lo, hi = indptr[u], indptr[u + 1]
+            blocked[lo + int(np.searchsorted(indices[lo:hi], v))] = True
+    return blocked
+
+
 @dataclass(eq=False)
 class TraversableGraph:
     """CSR planning graph of one map revision.
@@ -272,6 +321,13 @@ def build_graph(m: TopoMap, params: PlannerParams, body: Embodiment) -> Traversa
     slot_to_g[slots] = np.arange(n)
     indptr, indices = _csr_from_state(st, slot_to_g, n)
     gpos = np.ascontiguousarray(pos[keep])
+    obstacle_pos = np.ascontiguousarray(pos[~candidate])
+    grazing = _edge_blocked(indptr, indices, gpos, obstacle_pos, clearance, body)
+    if grazing.any():
+        src = np.repeat(np.arange(n), np.diff(indptr))
+        keep_e = ~grazing
+        indices = np.ascontiguousarray(indices[keep_e])
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(src[keep_e], minlength=n))])
     risk = deg[keep] / params.max_slope_deg
     weights = _edge_costs(indptr, indices, gpos, risk, params.alpha)
     contour = ((flags[keep] & S.CONTOUR) != 0) | _angular_contour(
@@ -292,7 +348,7 @@ def build_graph(m: TopoMap, params: PlannerParams, body: Embodiment) -> Traversa
         weights=weights,
         contour=contour,
         component=labels.astype(np.int32),
-        obstacle_pos=np.ascontiguousarray(pos[~candidate]),
+        obstacle_pos=obstacle_pos,
         body=body,
         fingerprint=map_fingerprint(m),
     )

@@ -60,6 +60,23 @@ class GraphPlanner:
     def graph(self, m: TopoMap) -> TraversableGraph:
         return self.workspace(m).graph
 
+    def path_cost(self, m: TopoMap, node_ids: ArrayLike) -> float | None:
+        """Cost of the node path ``node_ids`` on ``m`` now, or ``None`` when it is no
+        longer a path of the planning graph (a node deleted, made non-traversable or
+        crowded by a new obstacle; an edge removed or grazing an obstacle)."""
+        ids = np.asarray(node_ids, np.int64).reshape(-1)
+        g = self.graph(m)
+        gi = g.index_of_ids(ids)
+        if len(gi) == 0 or np.any(gi < 0):
+            return None
+        total = 0.0
+        for u, v in zip(gi[:-1].tolist(), gi[1:].tolist(), strict=True):
+            entries = g.edge_entries(u, v)
+            if not entries:
+                return None
+            total += float(g.weights[entries[0]])
+        return total
+
     # ------------------------------------------------------------------ planning
     def plan(
         self,

@@ -162,3 +162,33 @@ def test_planner_params_are_validated() -> None:
     ):
         with pytest.raises(ValueError, match=next(iter(bad))):
             PlannerParams(**bad)  # type: ignore[arg-type]
+
+
+def test_an_edge_grazing_an_obstacle_is_left_out() -> None:
+    # nodes (0,0) and (1,0) are both 0.5 m from a post at (0.5, 0.2): the segment between
+    # them passes 0.2 m from it. clearance 0.3 drops that edge, so the plan goes round.
+    m = TopoMap(cell_size=1.0)
+    a = m.add_node((0.0, 0.0, 0.0), traversable=True)
+    b = m.add_node((1.0, 0.0, 0.0), traversable=True)
+    c = m.add_node((0.5, -0.8, 0.0), traversable=True)
+    m.add_node((0.5, 0.2, 0.5), traversable=False)
+    for u, v in [(a, b), (a, c), (c, b)]:
+        m.add_edge(u, v, ("pos", "tra"))
+    p = get_planner("astar", PlannerParams(clearance=0.3))
+    assert p.plan(m, (0, 0), (1, 0)).node_ids.tolist() == [a, c, b]
+    assert p.path_cost(m, [a, b]) is None  # type: ignore[attr-defined]
+    loose = get_planner("astar", PlannerParams(clearance=0.1))
+    assert loose.plan(m, (0, 0), (1, 0)).node_ids.tolist() == [a, b]
+    assert loose.path_cost(m, [a, b]) == pytest.approx(1.0)  # type: ignore[attr-defined]
+
+
+def test_path_cost_tracks_the_map(lattice4: TopoMap) -> None:
+    p = get_planner("dijkstra")
+    path = [0, 1, 2, 3]
+    assert p.path_cost(lattice4, path) == pytest.approx(3.0)  # type: ignore[attr-defined]
+    assert p.path_cost(lattice4, [0, 2]) is None  # type: ignore[attr-defined]  # no edge
+    lattice4.remove_edge(1, 2)
+    assert p.path_cost(lattice4, path) is None  # type: ignore[attr-defined]
+    lattice4.remove_node(3)
+    assert p.path_cost(lattice4, [0, 1]) == pytest.approx(1.0)  # type: ignore[attr-defined]
+    assert p.path_cost(lattice4, [2, 3]) is None  # type: ignore[attr-defined]

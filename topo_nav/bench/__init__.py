@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 # section name -> module (in run order)
-SECTIONS: dict[str, str] = {}
+SECTIONS: dict[str, str] = {"sim": "topo_nav.bench.sim"}
 
 
 def run(

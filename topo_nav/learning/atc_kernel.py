@@ -50,7 +50,100 @@ def _touch(
     return n
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
+def _col(nbr: NDArray[np.int32], a: int, b: int) -> int:
+    """Column of neighbour ``b`` in row ``a`` (-1 if absent); ``state.edge_col`` inlined."""
+    for k in range(nbr.shape[1]):
+        if nbr[a, k] == b:
+            return k
+    return -1
+
+
+@nb.njit(cache=True, inline="always")
+def _move(st: S.MapState, s: int, x: float, y: float, z: float) -> None:
+    """``state.move_node`` with the grid re-filed only when the cell changes (the hot
+    path stays inside this function: a call taking the whole state costs ~100 ns)."""
+    st.pos[s, 0] = x
+    st.pos[s, 1] = y
+    st.pos[s, 2] = z
+    ix, iy, iz = S.cell_of(st.cell[0], x, y, z)
+    j = st.g_cell[s]
+    if j < 0 or st.g_keys[j] != S.pack(ix, iy, iz):
+        S.grid_update(st, s)
+
+
+@nb.njit(cache=True, inline="always")
+def _scan(
+    st: S.MapState,
+    j: int,
+    qx: float,
+    qy: float,
+    qz: float,
+    best: NDArray[np.float64],
+    bslot: NDArray[np.int64],
+) -> None:
+    s = st.g_head[j]
+    while s >= 0:
+        dx = st.pos[s, 0] - qx
+        dy = st.pos[s, 1] - qy
+        dz = st.pos[s, 2] - qz
+        d = dx * dx + dy * dy + dz * dz
+        if d < best[0] or (d == best[0] and s < bslot[0]):
+            best[1] = best[0]
+            bslot[1] = bslot[0]
+            best[0] = d
+            bslot[0] = s
+        elif d < best[1] or (d == best[1] and s < bslot[1]):
+            best[1] = d
+            bslot[1] = s
+        s = st.g_next[s]
+
+
+@nb.njit(cache=True, inline="always")
+def winners(
+    st: S.MapState,
+    qx: float,
+    qy: float,
+    qz: float,
+    max_r: float,
+    best: NDArray[np.float64],
+    bslot: NDArray[np.int64],
+) -> None:
+    """Two nearest live slots within ``max_r`` <= cell size into ``bslot``/``best``
+    (squared m; -1/inf when missing). Same answer and tie rule (lower slot) as
+    ``state.nearest2`` with that ``max_r``: every node within ``max_r`` of q lies in
+    the 3×3×3 cells around q's cell, so scanning those is exact."""
+    best[0] = np.inf
+    best[1] = np.inf
+    bslot[0] = -1
+    bslot[1] = -1
+    cx, cy, cz = S.cell_of(st.cell[0], qx, qy, qz)
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            for dz in range(-1, 2):
+                j = S.table_find(st.g_keys, S.pack(cx + dx, cy + dy, cz + dz))
+                if j >= 0:
+                    _scan(st, j, qx, qy, qz, best, bslot)
+    r2 = max_r * max_r
+    for i in range(2):
+        if best[i] > r2:
+            best[i] = np.inf
+            bslot[i] = -1
+
+
+@nb.njit(cache=True, inline="always")
+def _sort_small(a: NDArray[np.float64], n: int) -> None:
+    """Insertion sort of ``a[:n]`` in place (n <= max_degree: no allocation)."""
+    for i in range(1, n):
+        v = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
+@nb.njit(cache=True, inline="always")
 def quantile_sorted(a: NDArray[np.float64], n: int, q: float) -> float:
     """Quantile ``q`` ∈ [0, 1] of the sorted ``a[:n]`` (linear interpolation)."""
     pos = q * (n - 1)
@@ -60,10 +153,11 @@ def quantile_sorted(a: NDArray[np.float64], n: int, q: float) -> float:
     return a[lo] + (a[hi] - a[lo]) * t
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def edge_age_threshold(ages: NDArray[np.float64], n: int, edge_stats: NDArray[np.float64]) -> float:
     """g_max of IEEE Access Eq. 9–10 for the ``n`` edge ages in ``ages`` (sorted in place)."""
-    a = np.sort(ages[:n])
+    _sort_small(ages, n)
+    a = ages
     q1 = quantile_sorted(a, n, 0.25)
     q3 = quantile_sorted(a, n, 0.75)
     g_thr = q3 + (q3 - q1)
@@ -116,6 +210,9 @@ def fit_frame(
     vig2 = vigilance * vigilance
     kmax = st.nbr.shape[1]
     ages = np.empty(kmax)
+    best = np.empty(2)
+    bslot = np.empty(2, np.int64)
+    use_grid = vigilance <= st.cell[0]
     n_t = 0
     n_added = 0
     for t in range(idx.shape[0]):
@@ -130,7 +227,11 @@ def fit_frame(
             n_added += 1
             continue
         # Step 2: winners by position (exact within V_thv through the hash grid)
-        s1, d1, s2, d2 = S.nearest2(st, vx, vy, vz, vigilance, -1)
+        if use_grid:
+            winners(st, vx, vy, vz, vigilance, best, bslot)
+            s1, d1, s2, d2 = bslot[0], best[0], bslot[1], best[1]
+        else:  # cells smaller than V_thv: the general ring search
+            s1, d1, s2, d2 = S.nearest2(st, vx, vy, vz, vigilance, -1)
         # Step 3: vigilance test
         if s1 < 0 or not d1 < vig2:
             s = S.add_node(st, vx, vy, vz, stamp, robot)
@@ -140,7 +241,7 @@ def fit_frame(
         close2 = s2 >= 0 and d2 < vig2
         # Step 4: winner, then (when s2 is close too) s1's position neighbours
         m1 = st.wins[s1]
-        S.move_node(
+        _move(
             st,
             s1,
             st.pos[s1, 0] + (vx - st.pos[s1, 0]) / (winner_divisor * m1),
@@ -155,7 +256,7 @@ def fit_frame(
                 if j < 0 or (st.emask[s1, k] & S.POS) == 0:
                     continue
                 mj = st.wins[j]
-                S.move_node(
+                _move(
                     st,
                     j,
                     st.pos[j, 0] + (vx - st.pos[j, 0]) / (neighbour_divisor * mj),
@@ -168,15 +269,22 @@ def fit_frame(
             j = st.nbr[s1, k]
             if j >= 0 and (st.emask[s1, k] & S.POS) != 0:
                 st.age[s1, k] += 1
-                st.age[j, S.edge_col(st, j, s1)] += 1
+                st.age[j, _col(st.nbr, j, s1)] += 1
         if close2:
-            if S.edge_col(st, s1, s2) < 0:
+            bits = np.uint8(edge_bits(st, s1, s2, cos_nor, max_step))
+            k12 = _col(st.nbr, s1, s2)
+            if k12 >= 0:  # refresh in place (both halves)
+                k21 = _col(st.nbr, s2, s1)
+                st.emask[s1, k12] = bits
+                st.emask[s2, k21] = bits
+                st.age[s1, k12] = edge_age_reset
+                st.age[s2, k21] = edge_age_reset
+            else:
                 for a in (s1, s2):
                     x = _evicted_by_new_edge(st, a)
                     if x >= 0:
                         n_t = _touch(st, x, mark, mark_val, touched, n_t, stamp, robot)
-            bits = edge_bits(st, s1, s2, cos_nor, max_step)
-            S.set_edge(st, s1, s2, bits, edge_age_reset)
+                S.set_edge(st, s1, s2, int(bits), edge_age_reset)
             n_t = _touch(st, s2, mark, mark_val, touched, n_t, stamp, robot)
         # Step 6: adaptive age threshold over s1's edges
         n_e = 0

@@ -135,7 +135,7 @@ def classify_traversable(st: S.MapState, slots: NDArray[np.int64], max_slope_rad
             st.flags[s] &= clear
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def step_height(st: S.MapState, i: int, j: int) -> float:
     """Height (m) of node j over the mean tangent plane of nodes i and j (see module doc)."""
     sx = st.nor[i, 0] + st.nor[j, 0]
@@ -150,7 +150,7 @@ def step_height(st: S.MapState, i: int, j: int) -> float:
     return abs(sx * dx + sy * dy + sz * dz) / norm
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def edge_bits(st: S.MapState, i: int, j: int, cos_nor: float, max_step: float) -> int:
     """Topology bits a ``pos`` edge i–j gets from the decision functions f^o (Eq. 7)."""
     bits = int(S.POS)

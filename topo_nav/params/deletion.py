@@ -12,24 +12,41 @@ DeletionMode = Literal["none", "free_area", "visibility", "both"]
 
 @dataclass(frozen=True)
 class DeletionParams:
-    """How stale nodes are found and deleted.
+    """How stale nodes are found and deleted (``docs/algorithms/atc_dt.md``).
 
     Attributes:
-        mode: which rule runs after each frame.
-        sectors: N, angular sectors of the free area.
-        span_deg: angular span of the free area centred on the robot's heading.
+        mode: which rule runs after each frame: ``none``, ``free_area`` (paper 001),
+            ``visibility`` (ray evidence) or ``both`` (a node either rule deletes goes).
+            Default ``visibility``: it measured better (see the docs).
+
+        Free area (paper 001 §V):
+        sectors: N, angular sectors of the free area (default 24).
+        span_deg: angular span of the free area centred on the heading (default 180°).
         band_min, band_max: height band (m above the robot base) whose points count as
-            obstacles when finding proximity points (the ground is below ``band_min``).
+            obstacles when finding proximity points (defaults 0.10 m, 1.0 m; the
+            ground lies below ``band_min``).
         thv_dis: a free-area node whose nearest input point is farther than this (m)
-            is deleted (Eq. 8).
-        az_bins, el_bins: angular resolution of the range image used by the
-            visibility rule.
-        miss_margin: a ray "passed through" a node when its return is at least this
-            much (m) farther than the node.
-        hit_radius: a return within this distance (m) of the node counts as a hit.
-        log_odds_hit, log_odds_miss: increments per hit and per miss.
-        log_odds_min, log_odds_max: clamping bounds (as OctoMap).
-        delete_below: a node whose log-odds falls below this is deleted.
+            is deleted (Eq. 8; default 0.3 m). Smaller deletes more readily but also
+            deletes floor nodes where the scan is sparse.
+
+        Visibility (beyond the paper):
+        az_bins, el_bins: range-image resolution: ``az_bins`` over 360° of sensor
+            azimuth, ``el_bins`` over the sensor's vertical field of view (defaults
+            720 × 120, 0.5° each for a Mid-360).
+        evidence_range: nodes farther than this from the sensor (m) get no evidence
+            (default 20 m: bins grow with range).
+        hit_radius: a return within this distance (m) of a node is a hit (0.25 m).
+        miss_margin: a return counts as passing a node when it is at least this much
+            (m) farther along the ray than the node (0.3 m).
+        plane_margin: ... and lies at least this far (m) behind the node's tangent
+            plane as seen from the sensor (0.1 m), so rays grazing a floor or wall
+            never count against it.
+        log_odds_hit, log_odds_miss: log-odds increments per hit (+0.85) and per
+            miss (−0.4) (OctoMap's defaults).
+        log_odds_min, log_odds_max: clamping bounds (−2.0, 3.5): a node that was
+            seen many times needs (max − delete_below)/|miss| frames of misses.
+        delete_below: a node whose log-odds fall below this is deleted (−1.2: three
+            misses for a node that was never hit, about twelve for a well-seen one).
     """
 
     mode: DeletionMode = "visibility"
@@ -37,11 +54,13 @@ class DeletionParams:
     span_deg: float = 180.0
     band_min: float = 0.10
     band_max: float = 1.0
-    thv_dis: float = 0.5
+    thv_dis: float = 0.3
     az_bins: int = 720
     el_bins: int = 120
+    evidence_range: float = 20.0
     miss_margin: float = 0.3
     hit_radius: float = 0.25
+    plane_margin: float = 0.1
     log_odds_hit: float = 0.85
     log_odds_miss: float = -0.4
     log_odds_min: float = -2.0
@@ -53,9 +72,12 @@ class DeletionParams:
         check(0.0 < self.span_deg <= 360.0, "span_deg", "must be in (0, 360]")
         check(self.band_min < self.band_max, "band_max", "must be > band_min")
         check(self.thv_dis > 0.0, "thv_dis", "must be > 0")
-        check(self.az_bins >= 8 and self.el_bins >= 2, "az_bins", "range image too coarse")
+        check(self.az_bins >= 8, "az_bins", "must be >= 8")
+        check(self.el_bins >= 2, "el_bins", "must be >= 2")
+        check(self.evidence_range > 0.0, "evidence_range", "must be > 0")
         check(self.miss_margin > 0.0, "miss_margin", "must be > 0")
         check(self.hit_radius > 0.0, "hit_radius", "must be > 0")
+        check(self.plane_margin >= 0.0, "plane_margin", "must be >= 0")
         check(self.log_odds_hit > 0.0, "log_odds_hit", "must be > 0")
         check(self.log_odds_miss < 0.0, "log_odds_miss", "must be < 0")
         check(

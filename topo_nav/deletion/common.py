@@ -1,0 +1,188 @@
+"""Pieces both deletion rules share: the result type, a point hash grid, node removal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from topo_nav.maps import state as S
+
+_EMPTY = np.int64(-(2**63))
+
+
+@dataclass(frozen=True)
+class DeletionResult:
+    """What one deletion pass did.
+
+    Attributes:
+        deleted_ids: (D,) int64 ids of the nodes deleted.
+        neighbour_slots: (K,) int64 live slots that lost an edge to a deleted node
+            (their geometry must be refreshed).
+        candidates: nodes the rule examined (free area: nodes inside it; visibility:
+            nodes that got evidence).
+        polygon: (P, 2) world-xy outline of the free area, or ``None``.
+        counts: rule-specific figures (hits, misses, ...).
+    """
+
+    deleted_ids: NDArray[np.int64]
+    neighbour_slots: NDArray[np.int64]
+    candidates: int = 0
+    polygon: NDArray[np.float64] | None = None
+    counts: dict[str, int] = field(default_factory=dict)
+
+    @staticmethod
+    def empty() -> DeletionResult:
+        return DeletionResult(np.zeros(0, np.int64), np.zeros(0, np.int64))
+
+
+@nb.njit(cache=True)
+def remove_slots(
+    st: S.MapState, slots: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Delete ``slots`` (every topology loses their edges; other ids are unchanged).
+
+    Returns (ids of the deleted nodes, live slots that were their neighbours). The
+    caller bumps the revision first.
+    """
+    kmax = st.nbr.shape[1]
+    ids = np.empty(slots.shape[0], np.int64)
+    nbrs = np.empty(slots.shape[0] * kmax, np.int64)
+    n_ids = 0
+    n_nb = 0
+    for i in range(slots.shape[0]):
+        s = slots[i]
+        if (st.flags[s] & S.ALIVE) == 0:
+            continue
+        for k in range(kmax):
+            j = st.nbr[s, k]
+            if j >= 0:
+                nbrs[n_nb] = j
+                n_nb += 1
+        ids[n_ids] = st.ids[s]
+        n_ids += 1
+        S.remove_node(st, s)
+    out = np.empty(n_nb, np.int64)
+    n = 0
+    for i in range(n_nb):
+        if (st.flags[nbrs[i]] & S.ALIVE) != 0:
+            out[n] = nbrs[i]
+            n += 1
+    return ids[:n_ids], np.unique(out[:n])
+
+
+@nb.njit(cache=True)
+def live_within(st: S.MapState, x: float, y: float, z: float, r: float) -> NDArray[np.int64]:
+    """Live slots within ``r`` (m) of (x, y, z), by a linear scan (O(N), no allocation
+    per cell: a frame's deletion pass visits each node once)."""
+    n_slots = st.ctr[S.C_SLOTS]
+    out = np.empty(n_slots, np.int64)
+    r2 = r * r
+    n = 0
+    for s in range(n_slots):
+        if (st.flags[s] & S.ALIVE) == 0:
+            continue
+        dx = st.pos[s, 0] - x
+        dy = st.pos[s, 1] - y
+        dz = st.pos[s, 2] - z
+        if dx * dx + dy * dy + dz * dz <= r2:
+            out[n] = s
+            n += 1
+    return out[:n]
+
+
+@nb.njit(cache=True)
+def live_within_xy(st: S.MapState, x: float, y: float, r: float) -> NDArray[np.int64]:
+    """Live slots within horizontal distance ``r`` (m) of (x, y) (linear scan)."""
+    n_slots = st.ctr[S.C_SLOTS]
+    out = np.empty(n_slots, np.int64)
+    r2 = r * r
+    n = 0
+    for s in range(n_slots):
+        if (st.flags[s] & S.ALIVE) == 0:
+            continue
+        dx = st.pos[s, 0] - x
+        dy = st.pos[s, 1] - y
+        if dx * dx + dy * dy <= r2:
+            out[n] = s
+            n += 1
+    return out[:n]
+
+
+# --------------------------------------------------------------------------- point grid
+
+
+@nb.njit(cache=True, inline="always")
+def _key(ix: int, iy: int, iz: int) -> np.int64:
+    return np.int64(((ix + (1 << 20)) << 42) | ((iy + (1 << 20)) << 21) | (iz + (1 << 20)))
+
+
+@nb.njit(cache=True, inline="always")
+def _slot(keys: NDArray[np.int64], key: np.int64) -> np.int64:
+    mask = np.int64(keys.shape[0] - 1)
+    h = np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)
+    i = np.int64((h >> np.uint64(20)) & np.uint64(mask))
+    while keys[i] != key and keys[i] != _EMPTY:
+        i = (i + np.int64(1)) & mask
+    return i
+
+
+@nb.njit(cache=True)
+def build_point_grid(
+    points: NDArray[np.float32], cell: float
+) -> tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32]]:
+    """Hash grid over (P, 3) points with cubic cells of ``cell`` m: (keys, heads, next)."""
+    n = points.shape[0]
+    size = 16
+    while size < 2 * n:
+        size *= 2
+    keys = np.full(size, _EMPTY, np.int64)
+    heads = np.full(size, -1, np.int32)
+    nxt = np.full(n, -1, np.int32)
+    for i in range(n):
+        key = _key(
+            int(np.floor(points[i, 0] / cell)),
+            int(np.floor(points[i, 1] / cell)),
+            int(np.floor(points[i, 2] / cell)),
+        )
+        j = _slot(keys, key)
+        keys[j] = key
+        nxt[i] = heads[j]
+        heads[j] = i
+    return keys, heads, nxt
+
+
+@nb.njit(cache=True)
+def has_point_within(
+    points: NDArray[np.float32],
+    grid: tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32]],
+    cell: float,
+    x: float,
+    y: float,
+    z: float,
+    r: float,
+) -> bool:
+    """True when some point lies within ``r`` <= ``cell`` (m) of (x, y, z)."""
+    keys, heads, nxt = grid
+    cx = int(np.floor(x / cell))
+    cy = int(np.floor(y / cell))
+    cz = int(np.floor(z / cell))
+    r2 = r * r
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            for dz in range(-1, 2):
+                key = _key(cx + dx, cy + dy, cz + dz)
+                j = _slot(keys, key)
+                if keys[j] != key:
+                    continue
+                i = heads[j]
+                while i >= 0:
+                    ex = points[i, 0] - x
+                    ey = points[i, 1] - y
+                    ez = points[i, 2] - z
+                    if ex * ex + ey * ey + ez * ez <= r2:
+                        return True
+                    i = nxt[i]
+    return False

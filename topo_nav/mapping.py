@@ -1,0 +1,236 @@
+"""``GlobalMapper``: the facade every producer of frames feeds (CLI, simulator, bridges).
+
+    mapper = GlobalMapper(robot=load_profile("crawler"), config=load_config("run.yaml"))
+    unsubscribe = mapper.subscribe(lambda update: navigator.on_map_change(update))
+    for frame in frames:
+        update = mapper.process(frame)   # None when the frame was refused
+    mapper.map_.save("hall.topomap")
+
+One ``process`` call: sanitize (``FrameSanitizer``: NaN/Inf points, out-of-range
+points, non-rigid poses, stamps going backwards, empty frames; each counted), ATC-DT
+``partial_fit`` (learning + geometry), the deletion rules of ``config.deletion.mode``,
+a geometry refresh of the nodes that lost neighbours, then a ``MapUpdate`` to the
+subscribers. The map revision advances by exactly one per accepted frame.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from topo_nav.config import Config
+from topo_nav.deletion import DeletionResult, make_deleters
+from topo_nav.frame import Frame
+from topo_nav.learning.atc_dt import ATCDT
+from topo_nav.maps import TopoMap
+from topo_nav.robots import RobotProfile
+from topo_nav.sanitize import FrameSanitizer
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MapUpdate:
+    """What one accepted frame changed in the global map.
+
+    Attributes:
+        revision: map revision after the frame (``TopoMap.revision``).
+        stamp: the frame's stamp, seconds.
+        n_nodes: live nodes after the frame.
+        added: (A,) int64 ids of nodes created by this frame.
+        deleted: (D,) int64 ids of nodes deleted by this frame.
+        changed: (C,) int64 ids of surviving older nodes whose position, normal, flags
+            or edges changed.
+        free_area: (K, 2) world-xy outline of this frame's free area (``free_area`` or
+            ``both`` mode), else ``None``.
+        timings_ms: {"sanitize", "learn", "geometry", "deletion", "total"} milliseconds.
+    """
+
+    revision: int
+    stamp: float
+    n_nodes: int
+    added: NDArray[np.int64]
+    deleted: NDArray[np.int64]
+    changed: NDArray[np.int64]
+    free_area: NDArray[np.float64] | None
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def topology_changed(self) -> bool:
+        """True when nodes appeared or disappeared (a planner's graph changed)."""
+        return bool(len(self.added) or len(self.deleted))
+
+
+class GlobalMapper:
+    """ATC-DT global map with node deletion, fed one frame at a time.
+
+    Args:
+        robot: embodiment (vigilance, slope and step limits, sensor range and FOV).
+        config: run configuration (``atc_dt`` and ``deletion`` sections are used);
+            defaults when ``None``.
+        seed: seed of the learner's sample drawing (same frames + seed → same map).
+        robot_id: name recorded on nodes when a frame does not name its robot.
+        frame_id: world frame; frames in another frame are refused.
+        map_: continue on an existing map (e.g. one loaded from a file).
+
+    Attributes:
+        lock: held while a frame is processed; hold it to read ``map_`` from another
+            thread.
+        stats: frames processed / refused by reason, points dropped, deletions,
+            mean and last timings (see ``stats`` property).
+    """
+
+    def __init__(
+        self,
+        *,
+        robot: RobotProfile,
+        config: Config | None = None,
+        seed: int = 0,
+        robot_id: str = "robot",
+        frame_id: str = "map",
+        map_: TopoMap | None = None,
+    ) -> None:
+        self.robot = robot
+        self.config = config if config is not None else Config()
+        self.frame_id = frame_id
+        self.robot_id = robot_id
+        self.atc = ATCDT(
+            self.config.atc_dt, robot, seed=seed, frame_id=frame_id, robot_id=robot_id, map_=map_
+        )
+        self.deleters = make_deleters(self.config.deletion, robot)
+        self.sanitizer = FrameSanitizer(
+            min_range=robot.sensor.min_range, max_range=robot.sensor.max_range
+        )
+        self.lock = threading.RLock()
+        self._subscribers: list[Callable[[MapUpdate], None]] = []
+        self._frames = 0
+        self._refused: Counter[str] = Counter()
+        self._deleted_by: Counter[str] = Counter()
+        self._time_sum: Counter[str] = Counter()
+        self._last_timings: dict[str, float] = {}
+        self.last_deletions: list[tuple[str, DeletionResult]] = []
+
+    @property
+    def map_(self) -> TopoMap:
+        """The global ``TopoMap`` (learned in place)."""
+        return self.atc.map_
+
+    # ------------------------------------------------------------------ events
+    def subscribe(self, callback: Callable[[MapUpdate], None]) -> Callable[[], None]:
+        """Call ``callback(update)`` after every accepted frame; returns the unsubscribe.
+
+        A callback that raises is logged and does not stop the mapper or the others.
+        """
+        with self.lock:
+            self._subscribers.append(callback)
+
+        def unsubscribe() -> None:
+            with self.lock:
+                if callback in self._subscribers:
+                    self._subscribers.remove(callback)
+
+        return unsubscribe
+
+    def _notify(self, update: MapUpdate) -> None:
+        for cb in list(self._subscribers):
+            try:
+                cb(update)
+            except Exception:  # a broken listener must not stop the mapping
+                log.exception("map-update subscriber %r failed; it stays subscribed", cb)
+
+    # ------------------------------------------------------------------ frames
+    def _refuse(self, reason: str, detail: str) -> None:
+        if not self._refused[reason]:
+            log.warning("refusing frame: %s; further refusals of this kind are counted", detail)
+        self._refused[reason] += 1
+
+    def process(self, frame: Frame) -> MapUpdate | None:
+        """Learn one frame; ``None`` when it was refused (the reason is counted)."""
+        with self.lock:
+            t0 = time.perf_counter()
+            if frame.frame_id != self.frame_id:
+                self._refuse(
+                    "frames_wrong_frame_id",
+                    f"frame_id {frame.frame_id!r} is not the map's {self.frame_id!r}",
+                )
+                return None
+            clean = self.sanitizer.clean(frame)
+            if clean is None:
+                return None
+            m = self.map_
+            rev_before = m.revision
+            t1 = time.perf_counter()
+            self.atc.partial_fit(clean)
+            t2 = time.perf_counter()
+            polygon = None
+            deleted: list[NDArray[np.int64]] = []
+            neighbours: list[NDArray[np.int64]] = []
+            self.last_deletions = []
+            for deleter in self.deleters:
+                result = deleter.apply(m, clean)
+                name = type(deleter).__name__
+                self.last_deletions.append((name, result))
+                self._deleted_by[name] += len(result.deleted_ids)
+                deleted.append(result.deleted_ids)
+                neighbours.append(result.neighbour_slots)
+                if result.polygon is not None:
+                    polygon = result.polygon
+            if neighbours:
+                self.atc.refresh(np.unique(np.concatenate(neighbours)))
+            t3 = time.perf_counter()
+            changed, gone = m.changes_since(rev_before)
+            added = m.state.ids[self.atc.added_]
+            added = added[added >= 0]  # a node born and deleted in the same frame
+            update = MapUpdate(
+                revision=m.revision,
+                stamp=float(clean.stamp),
+                n_nodes=len(m),
+                added=np.sort(added.astype(np.int64)),
+                deleted=np.sort(gone),
+                changed=np.setdiff1d(changed, added),
+                free_area=polygon,
+                timings_ms={},
+            )
+            timings = {
+                "sanitize": 1e3 * (t1 - t0),
+                "learn": self.atc.timings_ms_["learn"],
+                "geometry": self.atc.timings_ms_["geometry"],
+                "deletion": 1e3 * (t3 - t2),
+                "total": 1e3 * (time.perf_counter() - t0),
+            }
+            update.timings_ms.update(timings)
+            self._time_sum.update(timings)
+            self._last_timings = timings
+            self._frames += 1
+            self._notify(update)
+            return update
+
+    @property
+    def stats(self) -> dict[str, Any]:
+        """Counters: frames processed, refused by reason, points dropped by reason,
+        nodes deleted by rule, mean and last timings (ms)."""
+        with self.lock:
+            report = self.sanitizer.report.as_dict()
+            refused = dict(self._refused)
+            points: dict[str, int] = {}
+            for reason, n in report.items():
+                (refused if reason.startswith("frames_") else points)[reason] = n
+            n = max(self._frames, 1)
+            return {
+                "frames_processed": self._frames,
+                "frames_refused": refused,
+                "frames_refused_total": int(sum(refused.values())),
+                "points_dropped": points,
+                "nodes": len(self.map_),
+                "deleted": dict(self._deleted_by),
+                "mean_ms": {k: v / n for k, v in self._time_sum.items()},
+                "last_ms": dict(self._last_timings),
+            }

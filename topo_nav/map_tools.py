@@ -1,0 +1,184 @@
+"""The bodies of ``topo-nav map build --bag/--pcd-dir``, ``map info`` and ``map export``.
+
+The typer wiring lives in ``topo_nav.cli.map``; these functions take plain values, print
+to stderr/stdout through typer and raise ``TopoNavError`` subclasses for bad input (the
+CLI turns them into one line and exit code 2). Outputs are written only when the whole
+run succeeded, each atomically: the map, its config, the JSON summary, and the Rerun
+recording (logged to a temporary file that is renamed at the end).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from topo_nav.errors import ConfigError
+from topo_nav.recordings.frames import SensorHeight
+
+
+def parse_sensor_height(text: str) -> SensorHeight:
+    """``auto``, ``profile`` or a height in metres."""
+    if text in ("auto", "profile"):
+        return text  # type: ignore[return-value]
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(
+            f"--sensor-height must be 'auto', 'profile' or metres, got {text!r}"
+        ) from None
+
+
+@contextlib.contextmanager
+def staged_rrd(rrd: Path | None) -> Iterator[Path | None]:
+    """A temporary path beside ``rrd`` that becomes ``rrd`` when the block succeeds."""
+    if rrd is None:
+        yield None
+        return
+    rrd.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{rrd.name}.", suffix=".tmp", dir=rrd.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, rrd)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def build_from_recording(
+    *,
+    out: Path,
+    bag: Path | None = None,
+    scan_dir: Path | None = None,
+    poses: Path | None = None,
+    cloud_topic: str = "/cloud_registered",
+    odom_topic: str = "/Odometry",
+    robot: str = "crawler",
+    frame: str = "auto",
+    sensor_height: str = "auto",
+    match: str = "interpolate",
+    max_pose_gap: float = 0.2,
+    config_path: Path | None = None,
+    seed: int = 0,
+    max_frames: int | None = None,
+    max_points: int | None = None,
+    rrd: Path | None = None,
+    json_out: Path | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Build a map from a bag or a scan directory and save it to ``out``; returns the
+    summary dict (also written to ``json_out``)."""
+    from topo_nav.config import Config, load_config, write_config
+    from topo_nav.mapping import GlobalMapper
+    from topo_nav.maps import save
+    from topo_nav.maps.atomic import write_text_atomic
+    from topo_nav.recordings import FrameMaker, open_recording, run_build
+    from topo_nav.robots import load_profile
+    from topo_nav.viz import make_viz
+
+    if frame not in ("auto", "world", "sensor"):
+        raise ConfigError(f"--frame must be auto, world or sensor, got {frame!r}")
+    if match not in ("interpolate", "nearest"):
+        raise ConfigError(f"--match must be interpolate or nearest, got {match!r}")
+    height = parse_sensor_height(sensor_height)
+    config = load_config(config_path) if config_path is not None else Config(robot=robot)
+    profile = load_profile(robot)
+    rec = open_recording(
+        bag=bag,
+        scan_dir=scan_dir,
+        poses=poses,
+        cloud_topic=cloud_topic,
+        odom_topic=odom_topic,
+        frame=frame,  # type: ignore[arg-type]
+        match=match,  # type: ignore[arg-type]
+        max_pose_gap=max_pose_gap,
+    )
+    world = getattr(rec, "world_frame", "map")
+    maker = FrameMaker(robot=profile, sensor_height=height, robot_id=profile.name, frame_id=world)
+    mapper = GlobalMapper(
+        robot=profile, config=config, seed=seed, robot_id=profile.name, frame_id=world
+    )
+    total = len(rec) if max_frames is None else min(len(rec), max_frames)
+    with staged_rrd(rrd) as rrd_tmp:
+        viz = make_viz(rrd_tmp, "topo-nav-map-build", required=rrd is not None)
+        with (
+            viz,
+            typer.progressbar(
+                length=total, label="map build", file=sys.stderr, show_pos=True, hidden=not progress
+            ) as bar,
+        ):
+            summary = run_build(
+                rec,
+                maker,
+                mapper,
+                viz=viz,
+                on_frame=lambda _i: bar.update(1),
+                max_frames=max_frames,
+                max_points=max_points,
+                seed=seed,
+            )
+        save(mapper.map_, out)
+    write_config(config, out.parent, f"{out.stem}.config.yaml")
+    result = summary.as_dict()
+    result.update(
+        {"map": str(out), "robot": profile.name, "seed": seed, "rrd": str(rrd) if rrd else None}
+    )
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps(result, indent=2) + "\n")
+    for line in summary.lines():
+        typer.echo(line, err=True)
+    typer.echo(
+        f"wrote {out}" + (f", {rrd}" if rrd else "") + (f", {json_out}" if json_out else ""),
+        err=True,
+    )
+    return result
+
+
+def map_info(path: Path, *, as_json: bool = False) -> dict[str, Any]:
+    """Print the summary of a ``.topomap`` (text, or JSON with ``as_json``)."""
+    from topo_nav.export import describe_map, info_lines
+    from topo_nav.maps import load
+
+    info = describe_map(load(path))
+    info["file"] = str(path)
+    if as_json:
+        typer.echo(json.dumps(info, indent=2))
+    else:
+        typer.echo(f"map          {path}")
+        for line in info_lines(info):
+            typer.echo(line)
+    return info
+
+
+def map_export(
+    path: Path,
+    *,
+    fmt: str,
+    out: Path,
+    robot: str | None = None,
+    config_path: Path | None = None,
+) -> dict[str, int]:
+    """Export a ``.topomap`` as ``geojson`` (Nav2 route graph), ``ply`` or ``csv``.
+
+    The planning graph of the GeoJSON uses ``robot`` (default: the map's profile) for
+    the clearance and step rules and the config's planner section for the costs.
+    """
+    from topo_nav.config import load_config
+    from topo_nav.export import export_map
+    from topo_nav.maps import load
+    from topo_nav.robots import load_profile
+
+    m = load(path)
+    profile_name = robot or m.profile or None
+    profile = load_profile(profile_name) if profile_name else None
+    params = load_config(config_path).planner if config_path is not None else None
+    counts = export_map(m, fmt, out, robot=profile, params=params)
+    typer.echo(f"wrote {out}: {counts['nodes']} nodes, {counts['edges']} edges ({fmt})", err=True)
+    return counts

@@ -20,9 +20,9 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
-from tests.bridges.ros2.rosproc import Client, NodeProcess, free_domain, wait_until
 from topo_nav.bridges.ros2 import conversions as C
 from topo_nav.bridges.ros2 import diablo, interfaces, qos
+from topo_nav.bridges.ros2.harness import Client, NodeProcess, free_domain, wait_until
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -1,4 +1,4 @@
-"""Test harness for real DDS between processes on loopback.
+"""Harness for real DDS between processes on loopback (tests and ``topo-nav bench``).
 
 ``free_domain`` gives each test its own ``ROS_DOMAIN_ID``; ``NodeProcess`` runs a
 ``topo-nav`` command in a child process (logs to files, SIGINT then SIGKILL on stop);
@@ -21,7 +21,10 @@ from typing import Any
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-LOOPBACK_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}
+LOOPBACK_ENV = {
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+}
 ENTRY = "import sys; from topo_nav.cli import main; sys.exit(main(sys.argv[1:]))"
 _counter = [0]
 

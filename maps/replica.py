@@ -259,5 +259,41 @@ class Replica:
             next_id=next_id,
         )
 
+    def to_snapshot(self, *, epoch: int, seq: int, revision: int, stamp: float = 0.0) -> MapDelta:
+        """The replica as a full snapshot at ``revision`` (for a robot's *own* replica,
+        whose versions all carry its current ``epoch``)."""
+        ns = self.nodes()
+        src = np.concatenate([ns.edges[:, 0], ns.edges[:, 1]])
+        dst = np.concatenate([ns.edges[:, 1], ns.edges[:, 0]])
+        order = np.lexsort((dst, src))
+        dead = sorted(self._dead.items())
+        return MapDelta(
+            robot=self.robot,
+            epoch=int(epoch),
+            seq=int(seq),
+            base_revision=-1,
+            revision=max(int(revision), int(ns.revs.max()) if len(ns) else 0),
+            full=True,
+            ids=ns.ids,
+            positions=ns.positions,
+            normals=ns.normals,
+            flags=ns.flags,
+            wins=ns.wins,
+            stamps=ns.stamps,
+            revs=ns.revs,
+            adj_src=src[order],
+            adj_dst=dst[order],
+            adj_mask=np.concatenate([ns.edge_mask, ns.edge_mask])[order],
+            adj_age=np.concatenate([ns.edge_age, ns.edge_age])[order],
+            dead_ids=np.array([k for k, _ in dead], np.int64),
+            dead_revs=np.array([v[1] for _, v in dead], np.int64),
+            frame_id=ns.frame_id,
+            profile=ns.profile,
+            cell_size=ns.cell_size,
+            max_degree=ns.max_degree,
+            next_id=ns.next_id,
+            stamp=float(stamp),
+        )
+
 
 __all__ = ["NO_VERSION", "Replica", "Version"]

@@ -52,6 +52,7 @@ class BagSpec:
     cloud_topic: str = "/cloud_registered"
     odom_topic: str = "/Odometry"
     t0: float = 1_700_000_000.0
+    truncate: tuple[int, ...] = ()  # indices of clouds whose data is cut short
 
 
 def _time(ts: Any, t: float) -> Any:
@@ -119,16 +120,17 @@ def write_bag(path: Path, kind: BagKind, spec: BagSpec, world: NDArray[np.float6
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_JAZZY)
     serialize = ts.serialize_ros1 if ros1 else ts.serialize_cdr
     messages: list[tuple[float, str, Any]] = []
-    for t in spec.cloud_stamps:
+    for k, t in enumerate(spec.cloud_stamps):
         pose = sensor_pose(t)
         if spec.frame == "world":
             pts, frame_id = world, "camera_init"
         else:
             inv = np.linalg.inv(pose)
             pts, frame_id = world @ inv[:3, :3].T + inv[:3, 3], "body"
-        messages.append(
-            (t, "cloud", cloud_message(ts, spec.t0 + t, pts, frame_id, spec.layout, ros1))
-        )
+        msg = cloud_message(ts, spec.t0 + t, pts, frame_id, spec.layout, ros1)
+        if k in spec.truncate:
+            msg.data = msg.data[: len(msg.data) // 2]
+        messages.append((t, "cloud", msg))
     for t in spec.pose_stamps:
         messages.append((t, "odom", odom_message(ts, spec.t0 + t, sensor_pose(t), ros1)))
     messages.sort(key=lambda m: (m[0], m[1]))

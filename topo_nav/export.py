@@ -1,4 +1,4 @@
-"""Maps out: a summary (``map info``), Nav2 route-server GeoJSON, PLY and CSV.
+"""Maps out: a summary (``map info``), Nav2 route-server GeoJSON, PLY, CSV and a PNG.
 
 Nav2 route graph (``nav2_route``'s GeoJSON loader, as in its ``graphs/simple_graph.geojson``):
 a ``FeatureCollection``; each node a ``Point`` feature with ``properties.id`` (unsigned),
@@ -28,7 +28,7 @@ from topo_nav.maps.atomic import write_bytes_atomic, write_text_atomic
 from topo_nav.planners import Embodiment, PlannerParams
 from topo_nav.robots import RobotProfile
 
-EXPORT_FORMATS = ("geojson", "ply", "csv")
+EXPORT_FORMATS = ("geojson", "ply", "csv", "png")
 CSV_COLUMNS = (
     "id",
     "x",
@@ -275,6 +275,40 @@ def write_csv(m: TopoMap, path: str | Path) -> dict[str, int]:
     return {"nodes": len(m), "edges": len(rows)}
 
 
+def write_png(m: TopoMap, path: str | Path, *, title: str | None = None) -> dict[str, int]:
+    """Top-down picture: nodes by role (traversable green, obstacle red, contour blue,
+    attention orange; drawn from the highest down, so ceilings do not hide the floor)
+    and the ``tra`` edges; PNG written atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pos = m.positions
+    trav, cont, att = m.traversable, m.contour, m.attention
+    fig, ax = plt.subplots(figsize=(8, 8), dpi=120)
+    pairs = m.edges("tra")
+    if len(pairs):
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(pos[pairs][:, :, :2], colors="#6fcf97", linewidths=0.4))
+    order = np.argsort(-pos[:, 2]) if len(pos) else np.zeros(0, np.int64)
+    colors = np.where(trav, "#27ae60", "#c0392b").astype(object)
+    colors[cont] = "#2d6cdf"
+    colors[att] = "#ff8c00"
+    ax.scatter(pos[order, 0], pos[order, 1], s=3, c=list(colors[order]), linewidths=0)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x [m] ({m.frame_id})")
+    ax.set_ylabel("y [m]")
+    share = 100 * float(trav.mean()) if len(m) else 0.0
+    ax.set_title(title or f"{len(m)} nodes, {share:.1f} % traversable, {len(pairs)} tra edges")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    write_bytes_atomic(path, buf.getvalue())
+    return {"nodes": len(m), "edges": len(pairs)}
+
+
 def export_map(
     m: TopoMap,
     fmt: str,
@@ -283,11 +317,13 @@ def export_map(
     robot: RobotProfile | None = None,
     params: PlannerParams | None = None,
 ) -> dict[str, int]:
-    """Write ``m`` as ``fmt`` (``geojson``, ``ply`` or ``csv``); returns counts written."""
+    """Write ``m`` as ``fmt`` (``geojson``, ``ply``, ``csv`` or ``png``); returns counts."""
     if fmt == "geojson":
         return write_geojson(m, path, robot=robot, params=params)
     if fmt == "ply":
         return write_ply(m, path)
     if fmt == "csv":
         return write_csv(m, path)
+    if fmt == "png":
+        return write_png(m, path)
     raise ExportError(f"unknown export format {fmt!r} (known: {', '.join(EXPORT_FORMATS)})")

@@ -133,3 +133,9 @@ def test_describe_map() -> None:
     text = "\n".join(info_lines(info))
     assert "nodes        9" in text and "size [4.0, 4.0, 0.0] m" in text
     json.dumps(info)  # the --json output must serialise
+
+
+def test_png_export(tmp_path: Path) -> None:
+    out = tmp_path / "m.png"
+    assert export_map(lattice_map(3), "png", out) == {"nodes": 9, "edges": 12}
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -232,6 +232,12 @@ def decode(msg: Any) -> NDArray[Any]:
             buffer shorter than ``row_step·(height−1) + width·point_step`` bytes.
     """
     layout = read_layout(msg)
+    return _native(_records(msg, layout), layout)
+
+
+def _records(msg: Any, layout: CloudLayout) -> NDArray[Any]:
+    """A read-only structured view of the message's points in its own byte order
+    (a copy only when rows are padded), after every size check."""
     try:
         width = _as_int(msg.width, "width")
         height = _as_int(msg.height, "height")
@@ -247,7 +253,7 @@ def decode(msg: Any) -> NDArray[Any]:
         raise PointCloudError(f"PointCloud2 claims {n} points (more than {MAX_POINTS})")
     dtype = _numpy_dtype(layout, big)
     if n == 0:
-        return _native(np.zeros(0, dtype=dtype), layout)
+        return np.zeros(0, dtype=dtype)
     row_bytes = width * layout.point_step
     if row_step == 0 and height == 1:  # some drivers leave row_step unset on one-row clouds
         row_step = row_bytes
@@ -275,7 +281,7 @@ def decode(msg: Any) -> NDArray[Any]:
             buf, shape=(height, row_bytes), strides=(row_step, 1), writeable=False
         )
         packed = np.ascontiguousarray(rows).reshape(-1)
-    return _native(np.frombuffer(packed, dtype=dtype, count=n), layout)
+    return np.frombuffer(packed, dtype=dtype, count=n)
 
 
 def _native(points: NDArray[Any], layout: CloudLayout) -> NDArray[Any]:
@@ -315,7 +321,7 @@ def xyz(msg: Any, *, drop_nonfinite: bool = True) -> NDArray[np.float32]:
         spec = layout.fields[layout.names.index(axis)]
         if spec.count != 1:
             raise PointCloudError(f"PointCloud2 field {axis!r} has count {spec.count}, need 1")
-    pts = decode(msg)
+    pts = _records(msg, layout)  # no full copy: only x, y, z are read
     out = np.empty((pts.shape[0], 3), dtype=np.float32)
     out[:, 0] = pts["x"]
     out[:, 1] = pts["y"]

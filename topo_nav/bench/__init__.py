@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 # section name -> module (in run order)
-SECTIONS: dict[str, str] = {"sim": "topo_nav.bench.sim"}
+SECTIONS: dict[str, str] = {"sim": "topo_nav.bench.sim", "recordings": "topo_nav.bench.recordings"}
 
 
 def run(

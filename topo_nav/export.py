@@ -291,7 +291,9 @@ def write_png(m: TopoMap, path: str | Path, *, title: str | None = None) -> dict
     if len(pairs):
         from matplotlib.collections import LineCollection
 
-        ax.add_collection(LineCollection(pos[pairs][:, :, :2], colors="#6fcf97", linewidths=0.4))
+        ax.add_collection(
+            LineCollection(list(pos[pairs][:, :, :2]), colors="#6fcf97", linewidths=0.4)
+        )
     order = np.argsort(-pos[:, 2]) if len(pos) else np.zeros(0, np.int64)
     colors = np.where(trav, "#27ae60", "#c0392b").astype(object)
     colors[cont] = "#2d6cdf"

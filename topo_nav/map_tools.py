@@ -100,7 +100,7 @@ def build_from_recording(
         match=match,  # type: ignore[arg-type]
         max_pose_gap=max_pose_gap,
     )
-    world = getattr(rec, "world_frame", "map")
+    world = rec.world_frame
     maker = FrameMaker(robot=profile, sensor_height=height, robot_id=profile.name, frame_id=world)
     mapper = GlobalMapper(
         robot=profile, config=config, seed=seed, robot_id=profile.name, frame_id=world

@@ -98,6 +98,7 @@ class ScanSequence:
         self.match: PoseMatch = match
         self.max_pose_gap = float(max_pose_gap)
         self.skipped: dict[str, int] = {}
+        self.world_frame = "map"  # poses files do not name their frame
         self.stamps, self.stamp_source = _scan_stamps(self.directory, self.files)
         self.calib_path = self._find_calib(calib)
         n, m = len(self.files), len(self.track)

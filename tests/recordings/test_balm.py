@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.export.nav2_loader import load_route_graph
 from tests.recordings.planes import classify_nodes, floor_and_walls
+from topo_nav.export import export_map
 from topo_nav.mapping import GlobalMapper
 from topo_nav.recordings import FrameMaker, open_recording, run_build
 from topo_nav.robots import load_profile
@@ -63,3 +65,18 @@ def test_balm_hall_floor_traversable_walls_not(balm: Path) -> None:
     )
     assert floor_share >= 0.95
     assert wall_share >= 0.92
+
+
+def test_balm_map_exports_a_valid_nav2_route_graph(balm: Path, tmp_path: Path) -> None:
+    rec = open_recording(bag=balm)
+    robot = load_profile("crawler")
+    maker = FrameMaker(robot=robot, frame_id=rec.world_frame)
+    mapper = GlobalMapper(robot=robot, seed=0, frame_id=rec.world_frame)
+    run_build(rec, maker, mapper, max_frames=10)
+    out = tmp_path / "hall.geojson"
+    counts = export_map(mapper.map_, "geojson", out, robot=robot)
+    graph = load_route_graph(out)  # raises where nav2_route would refuse the file
+    assert len(graph) == counts["nodes"] > 100
+    edges = [e for n in graph.values() for e in n.edges]
+    assert len(edges) == counts["edges"] and all(e.cost >= 0 for e in edges)
+    assert {n.frame_id for n in graph.values()} == {"camera_init"}

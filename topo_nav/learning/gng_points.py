@@ -81,7 +81,8 @@ class XYGrid:
         )  # fmt: skip
 
     def near_mask(self, centres: NDArray[np.float64], r: float) -> NDArray[np.bool_]:
-        """(P,) over ``points`` (sorted order): within ``r`` in xy of any of ``centres``."""
+        """(P,) over ``points`` (sorted order): within ``r`` (3-D distance) of any of
+        ``centres`` (C, 3)."""
         c = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 3)
         return _near_mask(
             self.points, self.start, self.origin, self.cell, self.shape[0], self.shape[1],
@@ -171,6 +172,7 @@ def _near_mask(
     for i in range(centres.shape[0]):
         hx = centres[i, 0]
         hy = centres[i, 1]
+        hz = centres[i, 2]
         ax, bx = _cell_range(hx, r, origin[0], cell, nx)
         ay, by = _cell_range(hy, r, origin[1], cell, ny)
         if ax > bx or ay > by:
@@ -180,6 +182,7 @@ def _near_mask(
             for p in range(start[row + ax], start[row + bx + 1]):
                 dx = pts[p, 0] - hx
                 dy = pts[p, 1] - hy
-                if dx * dx + dy * dy < r2:
+                dz = pts[p, 2] - hz
+                if dx * dx + dy * dy + dz * dz < r2:
                     out[p] = True
     return out

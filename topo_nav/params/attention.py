@@ -21,6 +21,13 @@ class AttentionParams:
             the sensor's height noise and below the smallest obstacle worth finding.
             Default 0.03.
         th_num: node i is an attention node when |D_i| ≥ th_num (Eq. 6). Default 5.
+        explained_by_map: beyond the paper — a deviating point counts in D_i only when
+            the map does not already model it: its nearest node is traversable and the
+            point deviates by more than th_dev from that node's plane too. Points on a
+            wall (nearest node: a wall node) or on an obstacle that relearning has
+            already resolved are explained. ``False`` is Eq. 5 to the letter, which in
+            an enclosed space flags every floor node beside a wall (Eq. 3 is xy-only)
+            and makes relearning cascade outwards from each obstacle. Default True.
         r_pos_att: the lowered insertion radius (m) for samples near attention nodes
             (r_pos_att < r_pos). Near the robot's climbable step, so a protrusion that
             matters gets a node of its own. Default 0.05.
@@ -34,6 +41,7 @@ class AttentionParams:
     r_pos: float | None = None
     th_dev: float = 0.03
     th_num: int = 5
+    explained_by_map: bool = True
     r_pos_att: float = 0.05
     relearn_share: float = 0.3
     relearn_radius: float = 0.12

@@ -167,6 +167,12 @@ class ConvexSolid:
     zmax: float
     ramp: tuple[NDArray[np.float64], NDArray[np.float64], float] | None = None
 
+    def __post_init__(self) -> None:
+        # outward unit normals and offsets of the footprint edges, for fast inside tests
+        normals, offsets = _edge_planes(self.footprint)
+        object.__setattr__(self, "_edge_normals", normals)
+        object.__setattr__(self, "_edge_offsets", offsets)
+
     def top_height(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
         """(n,) height of the top surface above each xy (n, 2) (inside or not)."""
         if self.ramp is None:
@@ -177,7 +183,10 @@ class ConvexSolid:
 
     def contains_xy(self, xy: NDArray[np.float64], margin: float = 0.0) -> NDArray[np.bool_]:
         """(n,) whether each xy (n, 2) lies inside the footprint (grown by ``margin``)."""
-        return polygon_contains(self.footprint, xy, margin)
+        normals: NDArray[np.float64] = self._edge_normals  # type: ignore[attr-defined]
+        offsets: NDArray[np.float64] = self._edge_offsets  # type: ignore[attr-defined]
+        dist = xy[:, 0:1] * normals[:, 0] + xy[:, 1:2] * normals[:, 1] - offsets
+        return np.asarray(np.all(dist <= margin, axis=1))
 
     @property
     def slope(self) -> float:
@@ -208,15 +217,21 @@ class CylinderSolid:
 Solid = ConvexSolid | CylinderSolid
 
 
-def polygon_contains(
-    poly: NDArray[np.float64], xy: NDArray[np.float64], margin: float = 0.0
-) -> NDArray[np.bool_]:
-    """(n,) inside test of points (n, 2) against a convex counter-clockwise polygon (V, 2)."""
+def _edge_planes(poly: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Outward unit normals (V, 2) and offsets (V,) of a counter-clockwise polygon's edges."""
     edges = np.roll(poly, -1, axis=0) - poly
     # outward normal of a CCW edge (ex, ey) is (ey, -ex)
     normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    dist = np.einsum("nvk,vk->nv", xy[:, None, :] - poly[None, :, :], normals)
+    return normals, np.einsum("vk,vk->v", normals, poly)
+
+
+def polygon_contains(
+    poly: NDArray[np.float64], xy: NDArray[np.float64], margin: float = 0.0
+) -> NDArray[np.bool_]:
+    """(n,) inside test of points (n, 2) against a convex counter-clockwise polygon (V, 2)."""
+    normals, offsets = _edge_planes(poly)
+    dist = xy @ normals.T - offsets
     return np.asarray(np.all(dist <= margin, axis=1))
 
 

@@ -111,6 +111,18 @@ class Scene:
         return len(self.solids)
 
 
+def _dot3(a: F64, bt: F64) -> F64:
+    """(K, R) = a (K, 3) @ bt (3, R) as three broadcast multiply-adds.
+
+    BLAS multi-threads this skinny product and then loses 10-50x when the cores are
+    busy (other processes, parallel test runs); plain ufuncs stay single-threaded.
+    """
+    out = np.multiply(a[:, 0:1], bt[0])
+    out += a[:, 1:2] * bt[1]
+    out += a[:, 2:3] * bt[2]
+    return out
+
+
 def _reachable(scene: Scene, origin: F64, dirs_t: F64, max_range: float) -> NDArray[np.bool_]:
     """(M,) solids whose bounding sphere some ray from ``origin`` can reach in range."""
     rel = scene.sphere_centres - origin  # (M, 3)
@@ -121,7 +133,7 @@ def _reachable(scene: Scene, origin: F64, dirs_t: F64, max_range: float) -> NDAr
     ratio = scene.sphere_radii / np.maximum(dist, 1e-12)
     cos_cone = np.sqrt(np.clip(1.0 - ratio**2, 0.0, 1.0))
     unit = rel / np.maximum(dist, 1e-12)[:, None]
-    best = (unit @ dirs_t).max(axis=1) if dirs_t.shape[1] else np.full(len(dist), -1.0)
+    best = _dot3(unit, dirs_t).max(axis=1) if dirs_t.shape[1] else np.full(len(dist), -1.0)
     return np.asarray(near & (inside | (best >= cos_cone - 1e-9)))
 
 
@@ -132,8 +144,8 @@ def _cast_convex_general(scene: Scene, which: NDArray[np.intp], origins: F64, di
     )
     seg = np.concatenate([[0], np.cumsum(scene.face_count[which])[:-1]])
     normals, offsets = scene.normals[rows], scene.offsets[rows]
-    denom = normals @ dirs_t  # (K, R)
-    num = offsets[:, None] - normals @ np.ascontiguousarray(origins.T)  # (K, R)
+    denom = _dot3(normals, dirs_t)  # (K, R)
+    num = offsets[:, None] - _dot3(normals, np.ascontiguousarray(origins.T))  # (K, R)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = num / denom
     t_in = np.where(denom < 0.0, t, -np.inf)
@@ -191,7 +203,7 @@ def _shared_block(
     num = scene.offsets[flat] - scene.normals[flat] @ origin
     num = np.where(num == 0.0, 1e-300, num)  # origin on a face plane: treat as inside it
     scaled = scene.normals[flat] / num[:, None]
-    s = (scaled @ dirs_t).reshape(g, f, -1)
+    s = _dot3(scaled, dirs_t).reshape(g, f, -1)
     front_min = s[:, :n_front].min(axis=1)
     if f > n_front:
         back_max = np.maximum(s[:, n_front:].max(axis=1), 0.0)
@@ -331,7 +343,9 @@ def cast(
         solid = scene.solids[k]
         p = points[mask]
         if isinstance(solid, ConvexSolid):
-            face = np.argmax(p @ solid.normals.T - solid.offsets, axis=1)
+            face = np.argmax(
+                _dot3(solid.normals, np.ascontiguousarray(p.T)).T - solid.offsets, axis=1
+            )
             normal[mask] = solid.normals[face]
         else:
             assert isinstance(solid, CylinderSolid) and cyl_surface is not None

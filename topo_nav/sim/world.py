@@ -72,8 +72,23 @@ class Ground:
         """(n,) floor height at xy (n, 2): the offset of the tile each point lies on."""
         if self.tile <= 0.0 or self.roughness <= 0.0:
             return np.zeros(len(xy))
+        table = self._tile_table()
         idx = np.floor((xy - self.lower) / self.tile).astype(np.int64)
-        return self.roughness * (2.0 * _hash_unit(idx[:, 0], idx[:, 1], self.seed) - 1.0)
+        ix = np.clip(idx[:, 0], 0, table.shape[0] - 1)
+        iy = np.clip(idx[:, 1], 0, table.shape[1] - 1)
+        return np.asarray(table[ix, iy])
+
+    def _tile_table(self) -> NDArray[np.float64]:
+        """(nx, ny) offset of every tile, computed once (points off the ground clip to
+        the border tiles; callers check ``contains`` for those)."""
+        table = self.__dict__.get("_table")
+        if table is None:
+            nx, ny = (math.ceil(s / self.tile) + 1 for s in self.size)
+            ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+            unit = _hash_unit(ix.ravel(), iy.ravel(), self.seed).reshape(nx, ny)
+            table = self.roughness * (2.0 * unit - 1.0)
+            object.__setattr__(self, "_table", table)
+        return np.asarray(table)
 
 
 def _hash_unit(ix: NDArray[np.int64], iy: NDArray[np.int64], seed: int) -> NDArray[np.float64]:

@@ -173,3 +173,11 @@ def test_unreadable_and_invalid_files(tmp_path: Path) -> None:
     with pytest.raises(WorldError, match="must be a mapping"):
         load_world(listy)
     assert issubclass(WorldError, TopoNavError)
+
+
+def test_the_documented_example_is_a_valid_world() -> None:
+    doc = Path(__file__).resolve().parents[2] / "docs" / "WORLD_FORMAT.md"
+    text = doc.read_text(encoding="utf-8")
+    block = text.split("## Example", 1)[1].split("```yaml", 1)[1].split("```", 1)[0]
+    w = world_from_dict(yaml.safe_load(block), str(doc))
+    assert w.name == "obstacle-removal" and len(w.objects) == 4 and len(w.events) == 1

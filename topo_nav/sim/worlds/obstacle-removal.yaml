@@ -3,7 +3,7 @@
 # arrives (goal_reached 0) the crate is removed and the robot returns to the start.
 # A map that forgets the crate (free-area / visibility deletion) allows the direct
 # 7.0 m return; the via route around the crate is 9.2 m (the direct one is 24 %
-# shorter; an optimal planner's detour with 0.5 m clearance is ~8.8 m, -20 %).
+# shorter; an optimal planner's detour with 0.5 m clearance is ~8.7 m, -19 %).
 # Room 12 x 8 m, walls 1 m high, 0.3 m floor tiles with 3 mm roughness.
 name: obstacle-removal
 description: go behind a crate, the crate is removed, return to the start

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from topo_nav.frame import Frame
 from topo_nav.maps import state as S
+from topo_nav.robots import RobotProfile
 
 _EMPTY = np.int64(-(2**63))
 
@@ -109,6 +112,65 @@ def live_within_xy(st: S.MapState, x: float, y: float, r: float) -> NDArray[np.i
             out[n] = s
             n += 1
     return out[:n]
+
+
+@nb.njit(cache=True)
+def in_view(
+    st: S.MapState,
+    slots: NDArray[np.int64],
+    origin: NDArray[np.float64],
+    rot: NDArray[np.float64],
+    el_min: float,
+    el_max: float,
+    half_hfov: float,
+    min_range: float,
+    max_range: float,
+) -> NDArray[np.bool_]:
+    """(len(slots),) whether each node lies in the sensor's field of view and range
+    (sensor pose ``origin`` (3,), ``rot`` (3, 3) columns = sensor axes in the world)."""
+    out = np.zeros(slots.shape[0], np.bool_)
+    for i in range(slots.shape[0]):
+        s = slots[i]
+        dx = st.pos[s, 0] - origin[0]
+        dy = st.pos[s, 1] - origin[1]
+        dz = st.pos[s, 2] - origin[2]
+        sx = rot[0, 0] * dx + rot[1, 0] * dy + rot[2, 0] * dz
+        sy = rot[0, 1] * dx + rot[1, 1] * dy + rot[2, 1] * dz
+        sz = rot[0, 2] * dx + rot[1, 2] * dy + rot[2, 2] * dz
+        r = np.sqrt(sx * sx + sy * sy + sz * sz)
+        if r < min_range or r > max_range:
+            continue
+        el = np.arcsin(min(1.0, max(-1.0, sz / r)))
+        if el < el_min or el > el_max or abs(np.arctan2(sy, sx)) > half_hfov:
+            continue
+        out[i] = True
+    return out
+
+
+class SensorView:
+    """The field of view and range of a robot's LiDAR, for "can the sensor see it?"."""
+
+    def __init__(self, robot: RobotProfile) -> None:
+        sensor = robot.sensor
+        self.el_min = math.radians(sensor.vfov_min_deg)
+        self.el_max = math.radians(sensor.vfov_max_deg)
+        self.half_hfov = 0.5 * math.radians(sensor.hfov_deg) + 1e-9
+        self.min_range = float(sensor.min_range)
+        self.max_range = float(sensor.max_range)
+
+    def visible(self, st: S.MapState, slots: NDArray[np.int64], frame: Frame) -> NDArray[np.bool_]:
+        assert frame.sensor_pose is not None
+        return in_view(
+            st,
+            slots,
+            np.ascontiguousarray(frame.sensor_pose[:3, 3]),
+            np.ascontiguousarray(frame.sensor_pose[:3, :3]),
+            self.el_min,
+            self.el_max,
+            self.half_hfov,
+            self.min_range,
+            self.max_range,
+        )
 
 
 # --------------------------------------------------------------------------- point grid

@@ -9,15 +9,20 @@ Per frame, in world xy, around the robot position p and heading ψ:
    with no return at all its nearest possible one (the sensor's min range), so the
    area never reaches where nothing was seen;
 3. q_i = (r_i − p)/‖r_i − p‖; a node h is in the free area iff q_iᵀ(r_i − h) > 0 for
-   every sector (Eq. 11), its bearing lies in the span, and it is farther from p than
-   the nearest return of its sector (the blind zone around the robot, paper Fig. 13);
-4. a node in the free area whose nearest input point is farther than thv_dis is
-   deleted (Eq. 8), through a hash grid over the frame's points.
+   every sector (Eq. 11) and its bearing lies in the span;
+4. a node in the free area *that the sensor can see* (inside its field of view and
+   range, from the sensor origin) whose nearest input point is farther than thv_dis is
+   deleted (Eq. 8), through a hash grid over the points of the last ``support_frames``
+   frames (one frame of a sparse scan leaves floor nodes without a near point). The paper instead
+   skips nodes nearer than the nearest return (its Fig. 13); with a Mid-360 on a 0.65 m
+   mast the nearest floor return is 5.3 m away, which would exempt every obstacle the
+   robot passes, while the field-of-view test exempts exactly the floor it cannot see.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numba as nb
 import numpy as np
@@ -25,6 +30,7 @@ from numpy.typing import NDArray
 
 from topo_nav.deletion.common import (
     DeletionResult,
+    SensorView,
     build_point_grid,
     has_point_within,
     live_within_xy,
@@ -60,12 +66,10 @@ def proximity_points(
     band_min: float,
     band_max: float,
     min_range: float,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
-    """Per sector: r_i (N, 2) world xy, whether it is an obstacle point (N,), and the
-    xy distance of the sector's nearest return of any kind (N,) m."""
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Per sector: r_i (N, 2) world xy and whether it is an obstacle point (N,)."""
     obs_d = np.full(n_sectors, np.inf)
     far_d = np.full(n_sectors, -1.0)
-    inner = np.full(n_sectors, np.inf)
     prox = np.zeros((n_sectors, 2))
     far = np.zeros((n_sectors, 2))
     for i in range(points.shape[0]):
@@ -75,7 +79,6 @@ def proximity_points(
         if k < 0:
             continue
         d = np.sqrt(dx * dx + dy * dy)
-        inner[k] = min(inner[k], d)
         h = points[i, 2] - base_z
         if band_min <= h <= band_max:
             if d < obs_d[k]:
@@ -96,8 +99,7 @@ def proximity_points(
             mid = yaw - half_span + (k + 0.5) * (2.0 * half_span / n_sectors)
             prox[k, 0] = px + min_range * np.cos(mid)
             prox[k, 1] = py + min_range * np.sin(mid)
-            inner[k] = np.inf
-    return prox, has_obs, inner
+    return prox, has_obs
 
 
 @nb.njit(cache=True)
@@ -108,7 +110,6 @@ def in_free_area(
     yaw: float,
     half_span: float,
     prox: NDArray[np.float64],
-    inner: NDArray[np.float64],
 ) -> NDArray[np.bool_]:
     """(M,) which of the (M, 2) world-xy positions lie in the free area (Eq. 11)."""
     n = prox.shape[0]
@@ -124,7 +125,7 @@ def in_free_area(
         dx = xy[m, 0] - px
         dy = xy[m, 1] - py
         k = _bearing_sector(dx, dy, yaw, half_span, n)
-        if k < 0 or np.sqrt(dx * dx + dy * dy) < inner[k]:
+        if k < 0:
             continue
         inside = True
         for i in range(n):
@@ -198,13 +199,16 @@ class FreeAreaDeleter:
         self.params = params
         self.robot = robot
         self.half_span = 0.5 * math.radians(params.span_deg)
+        self.view = SensorView(robot)
+        self._recent: deque[NDArray[np.float32]] = deque(maxlen=params.support_frames)
 
     def apply(self, m: TopoMap, frame: Frame) -> DeletionResult:
         """Find this frame's free area and delete the unsupported nodes in it."""
         p = self.params
+        self._recent.append(frame.points)
         px, py, base_z = (float(v) for v in frame.pose[:3, 3])
         yaw = frame.yaw
-        prox, has_obs, inner = proximity_points(
+        prox, has_obs = proximity_points(
             frame.points,
             px,
             py,
@@ -223,7 +227,8 @@ class FreeAreaDeleter:
         reach = float(np.max(np.hypot(prox[:, 0] - px, prox[:, 1] - py)))
         bound = reach / math.cos(width) if width < math.radians(80.0) else math.inf
         near = live_within_xy(st, px, py, bound)
-        inside = near[in_free_area(_candidates(st, near), px, py, yaw, self.half_span, prox, inner)]
+        inside = near[in_free_area(_candidates(st, near), px, py, yaw, self.half_span, prox)]
+        inside = inside[self.view.visible(st, inside, frame)]
         if len(inside) == 0:
             return DeletionResult(
                 np.zeros(0, np.int64),
@@ -232,8 +237,9 @@ class FreeAreaDeleter:
                 polygon=polygon,
                 counts={"sectors_with_obstacle": int(has_obs.sum())},
             )
-        grid = build_point_grid(frame.points, p.thv_dis)
-        doomed = _unsupported(st, inside, frame.points, grid, p.thv_dis)
+        support = np.concatenate(self._recent) if len(self._recent) > 1 else frame.points
+        grid = build_point_grid(support, p.thv_dis)
+        doomed = _unsupported(st, inside, support, grid, p.thv_dis)
         ids, nbrs = remove_slots(st, doomed)
         return DeletionResult(
             ids,

@@ -28,6 +28,8 @@ class DeletionParams:
         thv_dis: a free-area node whose nearest input point is farther than this (m)
             is deleted (Eq. 8; default 0.3 m). Smaller deletes more readily but also
             deletes floor nodes where the scan is sparse.
+        support_frames: Eq. 8 looks for the nearest input point among the points of
+            the last this many frames (default 3; 1 = the paper's current frame only).
 
         Visibility (beyond the paper):
         az_bins, el_bins: range-image resolution: ``az_bins`` over 360° of sensor
@@ -37,7 +39,9 @@ class DeletionParams:
             (default 20 m: bins grow with range).
         hit_radius: a return within this distance (m) of a node is a hit (0.25 m).
         miss_margin: a return counts as passing a node when it is at least this much
-            (m) farther along the ray than the node (0.3 m).
+            (m) farther along the ray than the node (0.5 m, about V_thv: returns from
+            the structure a node belongs to, e.g. the wall behind a wall-base node,
+            never count against it; 0.3 m over-deleted such nodes).
         plane_margin: ... and lies at least this far (m) behind the node's tangent
             plane as seen from the sensor (0.1 m), so rays grazing a floor or wall
             never count against it.
@@ -55,10 +59,11 @@ class DeletionParams:
     band_min: float = 0.10
     band_max: float = 1.0
     thv_dis: float = 0.3
+    support_frames: int = 3
     az_bins: int = 720
     el_bins: int = 120
     evidence_range: float = 20.0
-    miss_margin: float = 0.3
+    miss_margin: float = 0.5
     hit_radius: float = 0.25
     plane_margin: float = 0.1
     log_odds_hit: float = 0.85
@@ -72,6 +77,7 @@ class DeletionParams:
         check(0.0 < self.span_deg <= 360.0, "span_deg", "must be in (0, 360]")
         check(self.band_min < self.band_max, "band_max", "must be > band_min")
         check(self.thv_dis > 0.0, "thv_dis", "must be > 0")
+        check(self.support_frames >= 1, "support_frames", "must be >= 1")
         check(self.az_bins >= 8, "az_bins", "must be >= 8")
         check(self.el_bins >= 2, "el_bins", "must be >= 2")
         check(self.evidence_range > 0.0, "evidence_range", "must be > 0")

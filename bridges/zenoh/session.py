@@ -40,7 +40,7 @@ def zenoh_module() -> Any:
     return zenoh
 
 
-def _insert(cfg: zenoh.Config, key: str, value: Any, where: str) -> None:
+def set_key(cfg: zenoh.Config, key: str, value: Any, where: str) -> None:
     z = zenoh_module()
     try:
         cfg.insert_json5(key, json.dumps(value))
@@ -53,11 +53,11 @@ def apply_safe_defaults(cfg: zenoh.Config, where: str = "zenoh config") -> zenoh
     z = zenoh_module()
     pristine = z.Config()
     if json.loads(cfg.get_json("mode")) is None:
-        _insert(cfg, "mode", "peer", where)
+        set_key(cfg, "mode", "peer", where)
     if cfg.get_json("listen/endpoints") == pristine.get_json("listen/endpoints"):
-        _insert(cfg, "listen/endpoints", LOOPBACK_LISTEN, where)
+        set_key(cfg, "listen/endpoints", LOOPBACK_LISTEN, where)
     if json.loads(cfg.get_json("scouting/multicast/enabled")) is None:
-        _insert(cfg, "scouting/multicast/enabled", False, where)
+        set_key(cfg, "scouting/multicast/enabled", False, where)
     return cfg
 
 
@@ -71,13 +71,13 @@ def make_config(
     """A config from keyword arguments (``extra`` maps config keys to JSON values)."""
     z = zenoh_module()
     cfg = z.Config()
-    _insert(cfg, "mode", mode, "zenoh config")
+    set_key(cfg, "mode", mode, "zenoh config")
     if listen is not None:
-        _insert(cfg, "listen/endpoints", listen, "zenoh config")
+        set_key(cfg, "listen/endpoints", listen, "zenoh config")
     if connect is not None:
-        _insert(cfg, "connect/endpoints", connect, "zenoh config")
+        set_key(cfg, "connect/endpoints", connect, "zenoh config")
     for key, value in (extra or {}).items():
-        _insert(cfg, key, value, "zenoh config")
+        set_key(cfg, key, value, "zenoh config")
     return apply_safe_defaults(cfg)
 
 
@@ -115,5 +115,6 @@ __all__ = [
     "load_config",
     "make_config",
     "open_session",
+    "set_key",
     "zenoh_module",
 ]

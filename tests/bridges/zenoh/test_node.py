@@ -1,0 +1,140 @@
+"""``topo-nav zenoh --sim`` processes: goal API, pose/plan/status, sharing, clean stop."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.bridges.zenoh.conftest import ROOT, Router, wait_until, zenoh
+from topo_nav.bridges.zenoh import keys
+from topo_nav.maps import TopoMap
+
+TOPO_NAV = [sys.executable, "-c", "import sys; from topo_nav.cli import main; sys.exit(main())"]
+
+
+class NodeProc:
+    """``topo-nav zenoh …`` as a child process."""
+
+    def __init__(self, robot_id: str, router: Router, *args: str) -> None:
+        argv = [*TOPO_NAV, "zenoh", "--robot-id", robot_id,
+                "--connect", router.endpoint, "--quiet", *args]  # fmt: skip
+        self.proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        )  # fmt: skip
+
+    def stop(self, timeout: float = 30.0) -> tuple[int, str, str]:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        out, err = self.proc.communicate(timeout=timeout)
+        return self.proc.returncode, out, err
+
+
+class Listener:
+    """Latest JSON put per key under ``topo_nav/**`` (status, pose, plan)."""
+
+    def __init__(self, session: Any) -> None:
+        self.latest: dict[str, dict[str, Any]] = {}
+        self.history: dict[str, list[dict[str, Any]]] = {}
+        self._lock = threading.Lock()
+        self.subs = [session.declare_subscriber(f"topo_nav/*/{leaf}", self._on)
+                     for leaf in ("status", "pose", "plan")]  # fmt: skip
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        doc = json.loads(sample.payload.to_string())
+        with self._lock:
+            self.latest[str(sample.key_expr)] = doc
+            self.history.setdefault(str(sample.key_expr), []).append(doc)
+
+    def get(self, key: str) -> dict[str, Any] | None:
+        with self._lock:
+            return self.latest.get(key)
+
+    def all(self, key: str) -> list[dict[str, Any]]:
+        with self._lock:
+            return list(self.history.get(key, []))
+
+
+def ask(router: Router, key: str, payload: bytes) -> dict[str, Any]:
+    replies = list(router.session.get(key, payload=payload, timeout=10.0))
+    assert replies and replies[0].ok is not None, f"no answer on {key}"
+    return dict(json.loads(replies[0].ok.payload.to_string()))
+
+
+@pytest.fixture
+def listener(router: Router) -> Iterator[Listener]:
+    lst = Listener(router.session)
+    yield lst
+    for s in lst.subs:
+        s.undeclare()
+
+
+def test_two_sim_nodes_goal_api_sharing_and_clean_stop(
+    router: Router, listener: Listener, tmp_path: Path
+) -> None:
+    saved = tmp_path / "alpha.topomap"
+    a = NodeProc("alpha", router, "--sim", "demo", "--rate", "2", "--save", str(saved))
+    b = NodeProc("bravo", router, "--robot", "diablo", "--sim", "demo", "--start", "0,2,0",
+                 "--rate", "1")  # fmt: skip
+    try:
+
+        def peers_see_each_other() -> bool:
+            sa, sb = listener.get("topo_nav/alpha/status"), listener.get("topo_nav/bravo/status")
+            if sa is None or sb is None:
+                return False
+            pa, pb = sa["sharing"]["peers"].get("bravo"), sb["sharing"]["peers"].get("alpha")
+            return bool(pa and pb and pa["alive"] and pb["alive"] and pa["nodes"] and pb["nodes"])
+
+        wait_until(peers_see_each_other, 90, "both nodes to see each other's maps")
+        # bad requests are answered with a reason, and the node keeps serving
+        for payload, why in ((b"{not json", "JSON"), (b'{"x": 1.0}', "missing"),
+                             (b'{"x": 1, "y": 0, "frame": "odom"}', "unknown frame"),
+                             (b'{"x": "a", "y": 0}', "number"), (b"[]", "object")):  # fmt: skip
+            reply = ask(router, keys.robot_key("alpha", "goal"), payload)
+            assert reply["accepted"] is False and why in reply["reason"], reply
+        reply = ask(router, keys.robot_key("alpha", "goal"), b'{"x": 1.5, "y": 1.2, "yaw": 0.0}')
+        assert reply["accepted"] is True and isinstance(reply["id"], int), reply
+        gid = reply["id"]
+        plan = wait_until(
+            lambda: (p := listener.get("topo_nav/alpha/plan")) and p["goal_id"] == gid and p,
+            30, "a plan for the goal",
+        )  # fmt: skip
+        assert len(plan["poses"]) >= 1 and plan["frame"] == "map"
+
+        def dist(pose: dict[str, Any]) -> float:
+            return math.hypot(pose["x"] - 1.5, pose["y"] - 1.2)
+
+        d0 = dist(listener.all("topo_nav/alpha/pose")[-1])
+        wait_until(lambda: dist(listener.all("topo_nav/alpha/pose")[-1]) < d0 - 0.3, 60,
+                   "alpha to move toward its goal")  # fmt: skip
+        cancel = ask(
+            router, keys.robot_key("alpha", "goal/cancel"), json.dumps({"id": gid}).encode()
+        )
+        assert cancel == {"accepted": True, "id": gid, "reason": "canceled"}
+        again = ask(
+            router, keys.robot_key("alpha", "goal/cancel"), json.dumps({"id": gid}).encode()
+        )
+        assert again["accepted"] is False
+        st = listener.get("topo_nav/alpha/status")
+        assert st is not None and st["counts"]["goals_refused"] >= 5
+        fleet = router.fleet_maps()
+        assert set(fleet) == {"alpha", "bravo"}
+        assert fleet["alpha"].robot_names == ["alpha", "bravo"]
+    finally:
+        code_a, out_a, err_a = a.stop()
+        code_b, _, err_b = b.stop()
+    assert code_a == 0, err_a[-2000:]
+    assert code_b == 0, err_b[-2000:]
+    final = json.loads(out_a)
+    assert final["robot"] == "alpha" and final["nodes"] > 0
+    assert TopoMap.load(saved).revision == final["revision"]  # saved on the way out

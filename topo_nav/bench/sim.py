@@ -48,12 +48,12 @@ def run(quick: bool) -> dict[str, Any]:
     rng = np.random.default_rng(0)
     poses = _poses(n_frames)
     rays = [scan_directions(spec, k, rng) @ p[:3, :3].T for k, p in enumerate(poses)]
-    cast(scene, poses[0][:3, 3], rays[0], spec.max_range)  # warm-up
+    cast(scene, poses[0][:3, 3], rays[0], spec.max_range, with_normals=False)  # warm-up
 
     t0 = time.perf_counter()
     hits = 0
     for p, d in zip(poses, rays, strict=True):
-        t, _, _ = cast(scene, p[:3, 3], d, spec.max_range)
+        t, _, _ = cast(scene, p[:3, 3], d, spec.max_range, with_normals=False)
         hits += int(np.isfinite(t).sum())
     cast_s = time.perf_counter() - t0
     n_rays = sum(len(d) for d in rays)
@@ -61,7 +61,7 @@ def run(quick: bool) -> dict[str, Any]:
     n_ref = max(2, n_frames // 5)
     t0 = time.perf_counter()
     for p, d in zip(poses[:n_ref], rays[:n_ref], strict=True):
-        cast(scene, np.broadcast_to(p[:3, 3], d.shape), d, spec.max_range)
+        cast(scene, np.broadcast_to(p[:3, 3], d.shape), d, spec.max_range, with_normals=False)
     ref_s = time.perf_counter() - t0
     ref_rays = sum(len(d) for d in rays[:n_ref])
 

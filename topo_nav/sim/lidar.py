@@ -122,7 +122,7 @@ def simulate_scan(
     """
     dirs = scan_directions(spec, frame_index, rng)
     rot, origin = sensor_pose[:3, :3], sensor_pose[:3, 3]
-    t, obj, _ = cast(scene, origin, dirs @ rot.T, spec.max_range)
+    t, obj, _ = cast(scene, origin, dirs @ rot.T, spec.max_range, with_normals=False)
     hit = np.isfinite(t)
     rng_noise = rng.standard_normal(int(hit.sum())) * spec.noise_sigma
     r = t[hit] + rng_noise

@@ -190,10 +190,12 @@ def plot_topdown(
                 lw=1.2,
             )
         )
+        cx, cy = poly.mean(axis=0)
         if changed:
-            cx, cy = poly.mean(axis=0)
             label = f"{obj.id} (removed)" if now is None else f"{obj.id} (before)"
             ax.text(cx, cy, label, ha="center", va="center", fontsize=7, color="#5a3d2a")
+        elif obj.type != "wall":
+            ax.text(cx, cy, obj.id, ha="center", va="center", fontsize=6, color="#3a2a1a")
     for obj in final_objects:
         if obj in world.objects:
             continue

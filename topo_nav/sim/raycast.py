@@ -275,6 +275,8 @@ def cast(
     origins: F64,
     dirs: F64,
     max_range: float = np.inf,
+    *,
+    with_normals: bool = True,
 ) -> tuple[F64, NDArray[np.int32], F64]:
     """Intersect rays with the scene.
 
@@ -282,6 +284,7 @@ def cast(
         origins: (3,) one origin for all rays, or (R, 3), metres, world frame.
         dirs: (R, 3) unit directions, world frame.
         max_range: hits farther than this (m) count as misses.
+        with_normals: False skips the normals (all zeros), which the LiDAR does not need.
 
     Returns:
         t: (R,) distance to the first hit, metres; ``inf`` where nothing was hit.
@@ -331,15 +334,17 @@ def cast(
     t = table[best, np.arange(n)]
     t[t > max_range] = np.inf
     hit = np.isfinite(t)
+    label_obj = np.full(len(label), GROUND_ID, dtype=np.int32)
+    label_obj[label >= 0] = scene.indices[label[label >= 0]]
+    obj = np.where(hit, label_obj[best], NO_HIT).astype(np.int32)
+    if not with_normals:
+        return t, obj, normal
     solid_pos = np.where(hit, label[best], -2)
-    ground_hit = solid_pos == -1
-    obj[ground_hit] = GROUND_ID
-    normal[ground_hit] = (0.0, 0.0, 1.0)
+    normal[solid_pos == -1] = (0.0, 0.0, 1.0)
     with np.errstate(invalid="ignore"):
         points = origins + np.where(hit, t, 0.0)[:, None] * dirs
     for k in np.unique(solid_pos[solid_pos >= 0]):
         mask = solid_pos == k
-        obj[mask] = scene.indices[k]
         solid = scene.solids[k]
         p = points[mask]
         if isinstance(solid, ConvexSolid):

@@ -1,10 +1,12 @@
 """The bodies of ``topo-nav map build --bag/--pcd-dir``, ``map info`` and ``map export``.
 
-The typer wiring lives in ``topo_nav.cli.map``; these functions take plain values, print
-to stderr/stdout through typer and raise ``TopoNavError`` subclasses for bad input (the
-CLI turns them into one line and exit code 2). Outputs are written only when the whole
-run succeeded, each atomically: the map, its config, the JSON summary, and the Rerun
-recording (logged to a temporary file that is renamed at the end).
+The typer wiring lives in ``topo_nav.cli.map`` and ``topo_nav.cli.map_inspect``; these
+functions take plain values, print through typer and raise ``TopoNavError`` subclasses
+for bad input (the CLI turns them into one line and exit code 2). A build writes, next
+to ``OUT.topomap`` and as ``map build --world`` does: ``OUT.config.yaml`` (the config
+used), ``OUT.json`` (the summary) and ``OUT.png`` (top view), plus the Rerun recording
+when asked. They are written only when the whole run succeeded, each atomically (the
+recording is logged to a temporary file that is renamed at the end).
 """
 
 from __future__ import annotations
@@ -70,12 +72,12 @@ def build_from_recording(
     max_frames: int | None = None,
     max_points: int | None = None,
     rrd: Path | None = None,
-    json_out: Path | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Build a map from a bag or a scan directory and save it to ``out``; returns the
-    summary dict (also written to ``json_out``)."""
+    summary dict (also written to ``OUT.json``)."""
     from topo_nav.config import Config, load_config, write_config
+    from topo_nav.export import write_png
     from topo_nav.mapping import GlobalMapper
     from topo_nav.maps import save
     from topo_nav.maps.atomic import write_text_atomic
@@ -125,20 +127,42 @@ def build_from_recording(
                 seed=seed,
             )
         save(mapper.map_, out)
-    write_config(config, out.parent, f"{out.stem}.config.yaml")
+    cfg_path, json_path, png_path = side_paths(out)
+    write_config(config, cfg_path.parent, cfg_path.name)
+    write_png(
+        mapper.map_,
+        png_path,
+        title=f"{out.name}: {len(mapper.map_)} nodes, "
+        f"{100 * summary.traversable_share:.1f} % traversable ({summary.frames} frames)",
+    )
     result = summary.as_dict()
     result.update(
-        {"map": str(out), "robot": profile.name, "seed": seed, "rrd": str(rrd) if rrd else None}
+        {
+            "map": str(out),
+            "config": str(cfg_path),
+            "figure": str(png_path),
+            "rrd": str(rrd) if rrd else None,
+            "robot": profile.name,
+            "seed": seed,
+        }
     )
-    if json_out is not None:
-        write_text_atomic(json_out, json.dumps(result, indent=2) + "\n")
+    write_text_atomic(json_path, json.dumps(result, indent=2) + "\n")
     for line in summary.lines():
-        typer.echo(line, err=True)
+        typer.echo(line)
     typer.echo(
-        f"wrote {out}" + (f", {rrd}" if rrd else "") + (f", {json_out}" if json_out else ""),
-        err=True,
+        f"wrote       {out}, {cfg_path}, {json_path}, {png_path}" + (f", {rrd}" if rrd else "")
     )
     return result
+
+
+def side_paths(out: Path) -> tuple[Path, Path, Path]:
+    """``OUT.config.yaml``, ``OUT.json`` and ``OUT.png`` beside ``OUT.topomap``."""
+    stem = out.name[: -len(".topomap")] if out.name.endswith(".topomap") else out.name
+    return (
+        out.with_name(f"{stem}.config.yaml"),
+        out.with_name(f"{stem}.json"),
+        out.with_name(f"{stem}.png"),
+    )
 
 
 def map_info(path: Path, *, as_json: bool = False) -> dict[str, Any]:

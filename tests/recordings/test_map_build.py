@@ -27,21 +27,18 @@ def test_build_writes_every_output(tmp_path: Path, world: np.ndarray) -> None:
     bag = write_bag(tmp_path / "bag", "mcap", spec, world)
     out = tmp_path / "out"
     result = build_from_recording(
-        out=out / "scene.topomap",
-        bag=bag,
-        rrd=out / "scene.rrd",
-        json_out=out / "s.json",
-        progress=False,
+        out=out / "scene.topomap", bag=bag, rrd=out / "scene.rrd", progress=False
     )
     assert sorted(p.name for p in out.iterdir()) == [
-        "s.json",
         "scene.config.yaml",
+        "scene.json",
+        "scene.png",
         "scene.rrd",
         "scene.topomap",
     ]
     m = load(out / "scene.topomap")
     assert m.frame_id == "camera_init" and m.profile == "crawler"
-    summary = json.loads((out / "s.json").read_text())
+    summary = json.loads((out / "scene.json").read_text())
     assert summary["frames"] == 8 and summary["points"] == 8 * len(world)
     assert summary["nodes"] == len(m) == result["nodes"]
     assert summary["sensor_height_m"] == pytest.approx(1.0, abs=0.02)
@@ -66,13 +63,7 @@ def test_broken_cloud_half_way_writes_nothing(tmp_path: Path, world: np.ndarray)
     out = tmp_path / "out"
     out.mkdir()
     with pytest.raises(RecordingError, match=r"/cloud_registered message 1 .*truncated"):
-        build_from_recording(
-            out=out / "m.topomap",
-            bag=bag,
-            rrd=out / "m.rrd",
-            json_out=out / "m.json",
-            progress=False,
-        )
+        build_from_recording(out=out / "m.topomap", bag=bag, rrd=out / "m.rrd", progress=False)
     assert list(out.iterdir()) == []  # no map, no config, no JSON, no .rrd, no temp file
 
 

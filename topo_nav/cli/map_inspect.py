@@ -1,0 +1,49 @@
+"""``topo-nav map info`` and ``topo-nav map export`` (on the ``map`` group of
+``topo_nav.cli.map``; the bodies are in ``topo_nav.map_tools``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from topo_nav.cli.map import map_app
+
+
+@map_app.command("info")
+def info(
+    file: Annotated[Path, typer.Argument(help="A .topomap file.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Nodes and edges per topology, bounding box, profile and parameters of a map."""
+    from topo_nav.map_tools import map_info
+
+    map_info(file, as_json=as_json)
+
+
+@map_app.command("export")
+def export(
+    file: Annotated[Path, typer.Argument(help="A .topomap file.")],
+    fmt: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            "-f",
+            help="geojson (Nav2 route-server graph), ply (nodes + edges), csv, png (top view).",
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output file.")],
+    robot: Annotated[
+        str | None,
+        typer.Option(help="Profile for the GeoJSON graph's clearance (default: the map's)."),
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", "-c", help="Planner parameters (cost model).")
+    ] = None,
+) -> None:
+    """Export a map: GeoJSON in nav2_route's graph format (the planner's traversable
+    graph and edge costs, one edge per direction), PLY with node attributes, CSV, PNG."""
+    from topo_nav.map_tools import map_export
+
+    map_export(file, fmt=fmt, out=out, robot=robot, config_path=config)

@@ -22,6 +22,7 @@ from typing import Any
 
 import typer
 
+from topo_nav.config import Config
 from topo_nav.errors import ConfigError
 from topo_nav.recordings.frames import SensorHeight
 
@@ -67,7 +68,7 @@ def build_from_recording(
     sensor_height: str = "auto",
     match: str = "interpolate",
     max_pose_gap: float = 0.2,
-    config_path: Path | None = None,
+    config: Config | None = None,
     seed: int = 0,
     max_frames: int | None = None,
     max_points: int | None = None,
@@ -75,8 +76,9 @@ def build_from_recording(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Build a map from a bag or a scan directory and save it to ``out``; returns the
-    summary dict (also written to ``OUT.json``)."""
-    from topo_nav.config import Config, load_config, write_config
+    summary dict (also written to ``OUT.json``). ``config`` defaults to ``Config()``
+    with ``robot``."""
+    from topo_nav.config import write_config
     from topo_nav.export import write_png
     from topo_nav.mapping import GlobalMapper
     from topo_nav.maps import save
@@ -90,7 +92,8 @@ def build_from_recording(
     if match not in ("interpolate", "nearest"):
         raise ConfigError(f"--match must be interpolate or nearest, got {match!r}")
     height = parse_sensor_height(sensor_height)
-    config = load_config(config_path) if config_path is not None else Config(robot=robot)
+    config = config if config is not None else Config(robot=robot)
+    config = config.replace(robot=robot)
     profile = load_profile(robot)
     rec = open_recording(
         bag=bag,

@@ -171,6 +171,7 @@ def plot_topdown(
             vmax=max(1.0, float(np.percentile(sub[:, 2], 99))),
             rasterized=True,
             lw=0,
+            zorder=2,
         )
         fig.colorbar(sc, ax=ax, fraction=0.03, pad=0.01, label="point height z (m)")
     final_ids = {o.id: o for o in final_objects}
@@ -186,7 +187,8 @@ def plot_topdown(
                 fc="#8a6d5a",
                 ec="#5a3d2a",
                 ls="--" if changed else "-",
-                alpha=0.55 if not changed else 0.9,
+                alpha=0.35 if not changed else 0.9,
+                zorder=1,
                 lw=1.2,
             )
         )
@@ -199,7 +201,9 @@ def plot_topdown(
     for obj in final_objects:
         if obj in world.objects:
             continue
-        ax.add_patch(Polygon(_outline(obj), closed=True, fc="#c0392b", ec="#7b241c", alpha=0.6))
+        ax.add_patch(
+            Polygon(_outline(obj), closed=True, fc="#c0392b", ec="#7b241c", alpha=0.45, zorder=1)
+        )
         cx, cy = _outline(obj).mean(axis=0)
         ax.text(cx, cy, f"{obj.id} (after)", ha="center", va="center", fontsize=7)
     colours = plt.get_cmap("tab10")

@@ -57,7 +57,7 @@ class CertAuthority:
                     decipher_only=False,
                 ),
                 critical=True,
-            )  # fmt: skip
+            )
             .sign(self.key, hashes.SHA256())
         )
         self.path = folder / f"{name.replace(' ', '_')}.pem"

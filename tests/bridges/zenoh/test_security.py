@@ -25,8 +25,10 @@ from topo_nav.bridges.zenoh.session import (
 )
 from topo_nav.errors import ConfigError
 
-ALL_MESSAGES = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
-                "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]  # fmt: skip
+ALL_MESSAGES = [
+    *("put", "delete", "declare_subscriber", "query", "declare_queryable", "reply"),
+    *("liveliness_token", "declare_liveliness_subscriber", "liveliness_query"),
+]
 
 
 class TlsRouter(Router):
@@ -47,7 +49,8 @@ class TlsRouter(Router):
                 {"id": "fleet", "permission": "allow", "flows": ["ingress", "egress"],
                  "messages": ALL_MESSAGES, "key_exprs": ["topo_nav/**"]},
                 {"id": "read-only", "permission": "allow", "flows": ["ingress", "egress"],
-                 "messages": ["declare_subscriber", "query", "reply"], "key_exprs": ["topo_nav/**"]},
+                 "messages": ["declare_subscriber", "query", "reply"],
+                 "key_exprs": ["topo_nav/**"]},
             ],
             "subjects": [{"id": "robots", "cert_common_names": ["alpha", "bravo"]},
                          {"id": "guests", "cert_common_names": ["guest"]}],
@@ -152,11 +155,17 @@ def test_bad_config_files_are_one_line_errors(tmp_path: Path) -> None:
         load_config(tmp_path / "missing.json5")
     bad = tmp_path / "bad.json5"
     bad.write_text('{ mode: "peer", no_such_key: 1 }')
-    with pytest.raises(ConfigError, match="bad.json5"):
+    with pytest.raises(ConfigError, match=r"bad\.json5"):
         load_config(bad)
     cli = [sys.executable, "-c", "import sys; from topo_nav.cli import main; sys.exit(main())"]
-    res = subprocess.run([*cli, "zenoh", "--robot-id", "a", "--config", str(bad), "--quiet"],
-                         capture_output=True, text=True, cwd=ROOT, timeout=60)  # fmt: skip
+    res = subprocess.run(
+        [*cli, "zenoh", "--robot-id", "a", "--config", str(bad), "--quiet"],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
     assert res.returncode == 2
     assert res.stderr.strip().count("\n") == 0 and "bad.json5" in res.stderr
     assert "Traceback" not in res.stderr

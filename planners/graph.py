@@ -12,8 +12,10 @@ Edge cost (Toda & Masuyama, IEEE Access 2024, Eq. 15–18; DESIGN §4.3)::
 with d_ij the 3-D distance, deg_i = acos(n_i·z) and N the ``tra`` neighbours. A node
 steeper than deg_max has R = ∞ and is left out of the graph, as is a node closer than
 the clearance (in xy) to an obstacle node and an edge whose segment passes closer than
-the clearance to one. Every cost is ≥ d_ij, so the Euclidean
-distance is an admissible, consistent A* heuristic.
+the clearance to one. Nearby traversable nodes the map does not join are linked when
+the step between them is small (``link_radius_cells``; ``graph_rules.proximity_links``).
+Every cost is ≥ d_ij, so the Euclidean distance is an admissible, consistent A*
+heuristic.
 """
 
 from __future__ import annotations
@@ -27,6 +29,13 @@ from numpy.typing import NDArray
 
 from topo_nav.maps import TopoMap
 from topo_nav.maps import state as S
+from topo_nav.planners.graph_rules import (
+    clearance_blocked,
+    csr_from_pairs,
+    csr_pairs,
+    grazing_pairs,
+    proximity_links,
+)
 from topo_nav.planners.params import PlannerParams
 from topo_nav.planners.plan import Embodiment
 
@@ -136,87 +145,6 @@ def _angular_contour(
     return out
 
 
-def _clearance_blocked(
-    xy: NDArray[np.float64],
-    z: NDArray[np.float64],
-    candidate: NDArray[np.bool_],
-    clearance: float,
-    body: Embodiment,
-) -> NDArray[np.bool_]:
-    """(N,) True for candidate nodes closer than ``clearance`` in xy to an obstacle node:
-    a non-candidate node between ``max_step_height`` below and the body height above,
-    or a flat node more than a step above (a box top)."""
-    from scipy.spatial import cKDTree
-
-    blocked = np.zeros(len(xy), bool)
-    cand = np.flatnonzero(candidate)
-    if clearance <= 0.0 or len(cand) == 0:
-        return blocked
-    tree_c = cKDTree(xy[cand])
-    obst = np.flatnonzero(~candidate)
-    if len(obst):
-        tree_o = cKDTree(xy[obst])
-        pairs = tree_c.sparse_distance_matrix(tree_o, clearance, output_type="ndarray")
-        i, j = cand[pairs["i"]], obst[pairs["j"]]
-        dz = z[j] - z[i]
-        hit = (dz >= -body.max_step_height) & (dz <= body.height)
-        blocked[i[hit]] = True
-    pairs = tree_c.sparse_distance_matrix(tree_c, clearance, output_type="ndarray")
-    i, j = cand[pairs["i"]], cand[pairs["j"]]
-    dz = z[j] - z[i]
-    hit = (dz > body.max_step_height) & (dz <= body.height)
-    blocked[i[hit]] = True
-    return blocked
-
-
-def _edge_blocked(
-    indptr: NDArray[np.int64],
-    indices: NDArray[np.int32],
-    pos: NDArray[np.float64],
-    obstacle_pos: NDArray[np.float64],
-    clearance: float,
-    body: Embodiment,
-) -> NDArray[np.bool_]:
-    """(E2,) True for CSR entries whose segment passes closer than ``clearance`` (xy) to
-    an obstacle node in the body band of its lower end: both ends can be clear of a wall
-    node while the straight line between them grazes it."""
-    from scipy.spatial import cKDTree
-
-    blocked = np.zeros(len(indices), bool)
-    if clearance <= 0.0 or len(obstacle_pos) == 0 or len(indices) == 0:
-        return blocked
-    src = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
-    one_way = np.flatnonzero(src < indices)
-    a, b = pos[src[one_way]], pos[indices[one_way]]
-    mid = 0.5 * (a[:, :2] + b[:, :2])
-    half = 0.5 * np.hypot(*(b[:, :2] - a[:, :2]).T)
-    pairs = cKDTree(mid).sparse_distance_matrix(
-        cKDTree(obstacle_pos[:, :2]), clearance + float(half.max()), output_type="ndarray"
-    )
-    e, o = pairs["i"], pairs["j"]
-    if len(e) == 0:
-        return blocked
-    pa, pb, q = a[e, :2], b[e, :2], obstacle_pos[o, :2]
-    ab = pb - pa
-    t = np.clip(
-        np.einsum("ij,ij->i", q - pa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
-        0.0,
-        1.0,
-    )
-    d = np.hypot(*(q - (pa + t[:, None] * ab)).T)
-    dz = obstacle_pos[o, 2] - np.minimum(a[e, 2], b[e, 2])
-    hit = (d < clearance) & (dz >= -body.max_step_height) & (dz <= body.height)
-    bad = np.unique(one_way[e[hit]])
-    if len(bad):
-        blocked[bad] = True
-        # the reverse entries of the same edges
-        us, vs = src[bad], indices[bad]
-        for u, v in zip(vs.tolist(), us.tolist(), strict=True):
-            lo, hi = indptr[u], indptr[u + 1]
-            blocked[lo + int(np.searchsorted(indices[lo:hi], v))] = True
-    return blocked
-
-
 @dataclass(eq=False)
 class TraversableGraph:
     """CSR planning graph of one map revision.
@@ -312,8 +240,10 @@ def build_graph(m: TopoMap, params: PlannerParams, body: Embodiment) -> Traversa
     deg = np.degrees(np.arccos(nz))
     slope_ok = deg <= params.max_slope_deg
     candidate = ((flags & S.TRAVERSABLE) != 0) & slope_ok
-    clearance = body.half_width if params.clearance is None else params.clearance
-    blocked = _clearance_blocked(pos[:, :2], pos[:, 2], candidate, clearance, body)
+    clearance = (
+        body.half_width + params.clearance_margin if params.clearance is None else params.clearance
+    )
+    blocked = clearance_blocked(pos[:, :2], pos[:, 2], candidate, clearance, body)
     keep = candidate & ~blocked
     slots = live[keep]
     n = len(slots)
@@ -322,12 +252,21 @@ def build_graph(m: TopoMap, params: PlannerParams, body: Embodiment) -> Traversa
     indptr, indices = _csr_from_state(st, slot_to_g, n)
     gpos = np.ascontiguousarray(pos[keep])
     obstacle_pos = np.ascontiguousarray(pos[~candidate])
-    grazing = _edge_blocked(indptr, indices, gpos, obstacle_pos, clearance, body)
-    if grazing.any():
-        src = np.repeat(np.arange(n), np.diff(indptr))
-        keep_e = ~grazing
-        indices = np.ascontiguousarray(indices[keep_e])
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(src[keep_e], minlength=n))])
+    pairs = csr_pairs(indptr, indices)
+    n_links = 0
+    if params.link_radius_cells > 0.0 and n > 1:
+        links = proximity_links(
+            gpos,
+            st.nor[slots],
+            pairs,
+            params.link_radius_cells * m.cell_size,
+            body.max_step_height,
+        )
+        n_links = len(links)
+        pairs = np.vstack([pairs, links])
+    graze = grazing_pairs(gpos, pairs, obstacle_pos, clearance, body)
+    if graze.any() or n_links:
+        indptr, indices = csr_from_pairs(n, pairs[~graze])
     risk = deg[keep] / params.max_slope_deg
     weights = _edge_costs(indptr, indices, gpos, risk, params.alpha)
     contour = ((flags[keep] & S.CONTOUR) != 0) | _angular_contour(

@@ -42,7 +42,7 @@ class GraphPlanner:
     def clearance(self) -> float:
         """Required xy distance (m) from obstacle nodes."""
         c = self.params.clearance
-        return self.embodiment.half_width if c is None else c
+        return self.embodiment.half_width + self.params.clearance_margin if c is None else c
 
     # ------------------------------------------------------------------ graph cache
     def workspace(self, m: TopoMap) -> SearchWorkspace:
@@ -87,11 +87,15 @@ class GraphPlanner:
         cancel: CancelToken | None = None,
         blocked_edges: frozenset[tuple[int, int]] | None = None,
         blocked_nodes: frozenset[int] | None = None,
+        explore: bool = False,
     ) -> Plan:
         """Cheapest path from ``start`` to ``goal`` ((x, y), (x, y, yaw) or 4×4 poses).
 
         ``blocked_edges`` (id pairs, either order) and ``blocked_nodes`` (ids) are left
-        out of this search only (unknown ids are ignored).
+        out of this search only (unknown ids are ignored). With ``explore`` a goal the
+        start cannot reach is treated like a goal in unknown space (the plan goes to the
+        sub-goal) instead of raising ``NoPathFound``: a navigating robot closes the
+        map's gaps by driving towards them.
 
         Raises:
             StartNotOnMap, GoalNotOnMap, GoalOccupied, NoPathFound, PlanningTimedOut,
@@ -104,28 +108,45 @@ class GraphPlanner:
             raise PlanningCancelled("planning cancelled by the caller")
         ws = self.workspace(m)
         g = ws.graph
-        src = snap_start(g, s_req, self.params.snap_radius)
-        dst, subgoal = snap_goal(g, g_req, src, self.params.snap_radius, self.clearance)
-        node_mask, edge_mask = self._masks(g, blocked_edges, blocked_nodes, src)
-        if src == dst:
-            path, cost = np.array([src], np.int64), 0.0
+        start_nodes = snap_start(
+            g,
+            s_req,
+            self.params.snap_radius,
+            first_mile=self.params.first_mile_radius,
+            clearance=self.clearance,
+        )
+        dst, subgoal = snap_goal(
+            g, g_req, start_nodes, self.params.snap_radius, self.clearance, explore=explore
+        )
+        node_mask, edge_mask = self._masks(g, blocked_edges, blocked_nodes, start_nodes.nodes)
+        hit = np.flatnonzero(start_nodes.nodes == dst)
+        if len(hit):
+            path, cost = np.array([dst], np.int64), float(start_nodes.costs[hit[0]])
         else:
             path, cost = self._search(
-                ws, src, dst, node_mask, edge_mask, cancel, t0 + self.params.timeout_s
+                ws,
+                start_nodes.nodes,
+                start_nodes.costs,
+                dst,
+                node_mask,
+                edge_mask,
+                cancel,
+                t0 + self.params.timeout_s,
             )
-        return self._make_plan(m, g, path, cost, g_req, subgoal, t0)
+        first = s_req if start_nodes.first_mile else None
+        return self._make_plan(m, g, path, cost, g_req, subgoal, t0, first)
 
     def _masks(
         self,
         g: TraversableGraph,
         blocked_edges: frozenset[tuple[int, int]] | None,
         blocked_nodes: frozenset[int] | None,
-        src: int,
+        srcs: NDArray[np.int64],
     ) -> tuple[NDArray[np.bool_] | None, NDArray[np.bool_] | None]:
         node_mask = edge_mask = None
         if blocked_nodes:
             gi = g.index_of_ids(np.fromiter(blocked_nodes, np.int64, len(blocked_nodes)))
-            gi = gi[(gi >= 0) & (gi != src)]  # the robot stands on its start node
+            gi = gi[(gi >= 0) & ~np.isin(gi, srcs)]  # the robot stands on its start node
             if len(gi):
                 node_mask = np.zeros(g.n_nodes, np.bool_)
                 node_mask[gi] = True
@@ -146,7 +167,8 @@ class GraphPlanner:
     def _search(
         self,
         ws: SearchWorkspace,
-        src: int,
+        srcs: NDArray[np.int64],
+        src_cost: NDArray[np.float64],
         dst: int,
         node_mask: NDArray[np.bool_] | None,
         edge_mask: NDArray[np.bool_] | None,
@@ -154,7 +176,8 @@ class GraphPlanner:
         deadline: float,
     ) -> tuple[NDArray[np.int64], float]:
         return ws.run(
-            src,
+            srcs,
+            src_cost,
             dst,
             heuristic=self.heuristic,
             node_blocked=node_mask,
@@ -172,9 +195,15 @@ class GraphPlanner:
         goal: PoseRequest,
         subgoal: bool,
         t0: float,
+        first_mile: PoseRequest | None = None,
     ) -> Plan:
+        """The ``Plan`` of graph path ``path``; with ``first_mile`` the drivable path
+        starts at that (off-graph) start."""
         positions = g.pos[path].copy()
-        poses = poses_along(positions[:, :2], None if subgoal else goal.yaw)
+        xy = positions[:, :2]
+        if first_mile is not None:
+            xy = np.vstack([first_mile.xy[None], xy])
+        poses = poses_along(xy, None if subgoal else goal.yaw)
         return Plan(
             node_ids=g.ids[path].copy(),
             poses=poses,
@@ -235,7 +264,8 @@ class NetworkxPlanner(GraphPlanner):
     def _search(
         self,
         ws: SearchWorkspace,
-        src: int,
+        srcs: NDArray[np.int64],
+        src_cost: NDArray[np.float64],
         dst: int,
         node_mask: NDArray[np.bool_] | None,
         edge_mask: NDArray[np.bool_] | None,
@@ -249,6 +279,13 @@ class NetworkxPlanner(GraphPlanner):
         g = ws.graph
         graph = self.nx_graph(g)
         pos = g.pos
+        src = int(srcs[0])
+        if len(srcs) > 1 or float(src_cost[0]) != 0.0:
+            # a first mile: a virtual source joined to every entry node at its cost
+            graph = graph.copy()
+            src = -1
+            for node, c in zip(srcs.tolist(), src_cost.tolist(), strict=True):
+                graph.add_edge(-1, node, weight=c)
         blocked_pairs: set[tuple[int, int]] = set()
         if edge_mask is not None:
             src_of = np.repeat(np.arange(g.n_nodes), np.diff(g.indptr))
@@ -256,20 +293,20 @@ class NetworkxPlanner(GraphPlanner):
                 blocked_pairs.add((int(src_of[e]), int(g.indices[e])))
 
         def weight(u: int, v: int, data: dict[str, float]) -> float | None:
-            if node_mask is not None and (node_mask[u] or node_mask[v]):
+            if node_mask is not None and ((u >= 0 and node_mask[u]) or node_mask[v]):
                 return None
             if (u, v) in blocked_pairs or (v, u) in blocked_pairs:
                 return None
             return data["weight"]
 
         def h(u: int, v: int) -> float:
-            return float(np.linalg.norm(pos[u] - pos[v]))
+            return 0.0 if u < 0 else float(np.linalg.norm(pos[u] - pos[v]))
 
         try:
             path = nx.astar_path(graph, src, dst, heuristic=h, weight=weight)
         except nx.NetworkXNoPath:
             raise NoPathFound(
-                f"no traversable path from node {int(g.ids[src])} to node {int(g.ids[dst])}"
+                f"no traversable path from node {int(g.ids[srcs[0]])} to node {int(g.ids[dst])}"
             ) from None
         if time.perf_counter() > deadline:
             raise PlanningTimedOut("planning took longer than its time budget")

@@ -22,11 +22,25 @@ class PlannerParams:
         (default 0.5, as in the paper); 0 plans shortest paths.
     max_slope_deg: deg_max (°, default 20): R_i = deg_i / deg_max; a node steeper than
         this is not in the planning graph.
-    clearance: required xy distance (m) from obstacle nodes for graph nodes and for the
-        smoothed path; ``None`` (default) = half the robot width.
+    clearance: required xy distance (m) from obstacle nodes for graph nodes, graph edges
+        and the smoothed path; ``None`` (default) = half the robot width plus
+        ``clearance_margin``.
+    clearance_margin: added to the half width when ``clearance`` is ``None`` (m, default
+        0.2): an obstacle node stands for a surface patch up to ~V_thv/2 around it, and
+        pure pursuit cuts corners by up to ~lookahead/3.
+    link_radius_cells: graph nodes closer than this many map cells (``cell_size`` ≈ V_thv)
+        in xy are joined even without a ``tra`` edge, when the step between them is
+        within the robot's step height and the segment keeps the clearance (default
+        1.5; 0 plans strictly on the map's ``tra`` edges). The learned topology has
+        holes where the floor is known and flat (see docs/algorithms/planning.md).
     timeout_s: a search longer than this (s, default 2) raises ``PlanningTimedOut``.
     snap_radius: start/goal farther than this (m, default 1) from every traversable
         node are off the map (a goal then goes to the sub-goal).
+    first_mile_radius: a start farther than ``snap_radius`` from the graph is joined
+        by a straight "first mile" to the nearest graph node within this distance (m,
+        default 6) whose segment keeps the clearance from every obstacle node; 0 turns
+        it off. The robot stands on ground it cannot see: a LiDAR on top of the body
+        (Mid-360: −7° lowest beam at 0.65 m) first sees the floor ≈ 5 m away.
     grid_resolution: cell edge (m, default 0.05) of the clearance grid the ``ompl``
         planner smooths against.
     support_radius: the smoothed path stays within this distance (m, default 0.35) of
@@ -39,8 +53,11 @@ class PlannerParams:
     alpha: float = 0.5
     max_slope_deg: float = 20.0
     clearance: float | None = None
+    clearance_margin: float = 0.2
+    link_radius_cells: float = 1.5
     timeout_s: float = 2.0
     snap_radius: float = 1.0
+    first_mile_radius: float = 6.0
     grid_resolution: float = 0.05
     support_radius: float = 0.35
     last_stretch_time_s: float = 0.05
@@ -56,8 +73,23 @@ class PlannerParams:
             "clearance",
             "must be >= 0",
         )
+        _check(
+            math.isfinite(self.clearance_margin) and self.clearance_margin >= 0.0,
+            "clearance_margin",
+            "must be >= 0",
+        )
+        _check(
+            math.isfinite(self.link_radius_cells) and self.link_radius_cells >= 0.0,
+            "link_radius_cells",
+            "must be >= 0",
+        )
         _check(self.timeout_s > 0.0, "timeout_s", "must be > 0")
         _check(self.snap_radius > 0.0, "snap_radius", "must be > 0")
+        _check(
+            math.isfinite(self.first_mile_radius) and self.first_mile_radius >= 0.0,
+            "first_mile_radius",
+            "must be >= 0",
+        )
         _check(self.grid_resolution > 0.0, "grid_resolution", "must be > 0")
         _check(self.support_radius > 0.0, "support_radius", "must be > 0")
         _check(self.last_stretch_time_s > 0.0, "last_stretch_time_s", "must be > 0")

@@ -124,6 +124,7 @@ class Planner(Protocol):
         cancel: CancelToken | None = None,
         blocked_edges: frozenset[tuple[int, int]] | None = None,
         blocked_nodes: frozenset[int] | None = None,
+        explore: bool = False,
     ) -> Plan: ...
 
 

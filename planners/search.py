@@ -69,7 +69,8 @@ def search_kernel(
     indices: NDArray[np.int32],
     weights: NDArray[np.float64],
     pos: NDArray[np.float64],
-    src: int,
+    srcs: NDArray[np.int64],
+    src_cost: NDArray[np.float64],
     dst: int,
     heuristic: int,
     node_blocked: NDArray[np.bool_],
@@ -86,21 +87,27 @@ def search_kernel(
     max_pops: int,
 ) -> int:
     """Run up to ``max_pops`` expansions; FOUND, EXHAUSTED or BUDGET (call again with
-    ``start=False`` to resume). ``node_blocked``/``edge_blocked`` may be empty."""
+    ``start=False`` to resume). The search starts from every ``srcs[k]`` at cost
+    ``src_cost[k]`` (one source with cost 0 for a plain query; several for a first
+    mile). ``node_blocked``/``edge_blocked`` may be empty."""
     use_nb = len(node_blocked) > 0
     use_eb = len(edge_blocked) > 0
     gx, gy, gz = pos[dst, 0], pos[dst, 1], pos[dst, 2]
     n = heap_n[0]
     if start:
         n = 0
-        dist[src] = 0.0
-        pred[src] = -1
-        seen[src] = gen
-        h = 0.0
-        if heuristic:
-            dx, dy, dz = pos[src, 0] - gx, pos[src, 1] - gy, pos[src, 2] - gz
-            h = math.sqrt(dx * dx + dy * dy + dz * dz)
-        n = _push(heap_keys, heap_nodes, n, h, src)
+        for k in range(len(srcs)):
+            src = srcs[k]
+            if seen[src] == gen and dist[src] <= src_cost[k]:
+                continue
+            dist[src] = src_cost[k]
+            pred[src] = -1
+            seen[src] = gen
+            h = src_cost[k]
+            if heuristic:
+                dx, dy, dz = pos[src, 0] - gx, pos[src, 1] - gy, pos[src, 2] - gz
+                h += math.sqrt(dx * dx + dy * dy + dz * dz)
+            n = _push(heap_keys, heap_nodes, n, h, src)
     pops = 0
     while n > 0:
         u = heap_nodes[0]
@@ -179,7 +186,8 @@ class SearchWorkspace:
 
     def run(
         self,
-        src: int,
+        srcs: NDArray[np.int64],
+        src_cost: NDArray[np.float64],
         dst: int,
         *,
         heuristic: bool,
@@ -188,12 +196,15 @@ class SearchWorkspace:
         cancel: CancelToken | None = None,
         deadline: float = math.inf,
     ) -> tuple[NDArray[np.int64], float]:
-        """Cheapest path src → dst (graph indices) and its cost.
+        """Cheapest path from any source (entered at its ``src_cost``) to ``dst`` (graph
+        indices, starting at the source it came from) and its cost.
 
         Raises:
             NoPathFound, PlanningCancelled, PlanningTimedOut.
         """
         g = self.graph
+        srcs = np.ascontiguousarray(srcs, np.int64)
+        src_cost = np.ascontiguousarray(src_cost, np.float64)
         empty = np.zeros(0, np.bool_)
         nb_arr = empty if node_blocked is None else node_blocked
         eb_arr = empty if edge_blocked is None else edge_blocked
@@ -206,7 +217,8 @@ class SearchWorkspace:
                     g.indices,
                     g.weights,
                     g.pos,
-                    src,
+                    srcs,
+                    src_cost,
                     dst,
                     1 if heuristic else 0,
                     nb_arr,
@@ -227,7 +239,8 @@ class SearchWorkspace:
                     return trace_back(self.pred, dst), float(self.dist[dst])
                 if status == EXHAUSTED:
                     raise NoPathFound(
-                        f"no traversable path from node {int(g.ids[src])} to node {int(g.ids[dst])}"
+                        f"no traversable path from node {int(g.ids[srcs[0]])} "
+                        f"to node {int(g.ids[dst])}"
                     )
                 if cancel is not None and cancel.cancelled:
                     raise PlanningCancelled("planning cancelled by the caller")

@@ -66,10 +66,13 @@ class OmplPlanner(AStarPlanner):
         goal: PoseRequest,
         subgoal: bool,
         t0: float,
+        first_mile: PoseRequest | None = None,
     ) -> Plan:
         positions = g.pos[path].copy()
         target = None if subgoal else goal.xy
         xy = self.smooth(m, g, positions[:, :2], target)
+        if first_mile is not None:
+            xy = np.vstack([first_mile.xy[None], xy])
         poses = poses_along(xy, None if subgoal else goal.yaw)
         return Plan(
             node_ids=g.ids[path].copy(),

@@ -44,13 +44,13 @@ def parse_pose(value: ArrayLike, what: str, error: type[Exception]) -> PoseReque
 
 
 def _candidates(
-    g: TraversableGraph, req: PoseRequest, radius: float
+    g: TraversableGraph, req: PoseRequest, radius: float, k_max: int = _K
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Graph nodes within ``radius`` (xy) of the request, nearest first (at most _K)."""
+    """Graph nodes within ``radius`` (xy) of the request, nearest first (at most k_max)."""
     tree = g.tree()
     if tree is None:
         return np.zeros(0, np.int64), np.zeros(0)
-    k = min(_K, g.n_nodes)
+    k = min(k_max, g.n_nodes)
     d, i = tree.query(req.xy, k=k, distance_upper_bound=radius)  # type: ignore[attr-defined]
     d, i = np.atleast_1d(d), np.atleast_1d(i)
     ok = np.isfinite(d)
@@ -65,36 +65,89 @@ def _pick(g: TraversableGraph, req: PoseRequest, idx: NDArray[np.int64]) -> int:
     return int(idx[int(np.argmin(d3))])
 
 
-def snap_start(g: TraversableGraph, req: PoseRequest, radius: float) -> int:
-    """Graph index of the start node: the nearest node within ``radius``, preferring
-    nodes with at least one edge (a lone node next to the start is usually a box top)."""
+def _segment_clear(
+    g: TraversableGraph, a: NDArray[np.float64], b: NDArray[np.float64], clearance: float
+) -> bool:
+    """True when the xy segment a→b stays ``clearance`` away from every obstacle node."""
+    obst = g.obstacle_xy
+    if len(obst) == 0 or clearance <= 0.0:
+        return True
+    ab = b - a
+    t = np.clip((obst - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    d = np.hypot(*(obst - (a + t[:, None] * ab)).T)
+    return bool(np.min(d) >= clearance)
+
+
+@dataclass(frozen=True)
+class StartNodes:
+    """Where a search starts: graph ``nodes`` entered at ``costs`` (a first mile's
+    length, 0 for a start on the map); ``first_mile`` when the start was off the graph."""
+
+    nodes: NDArray[np.int64]
+    costs: NDArray[np.float64]
+    first_mile: bool
+
+
+def snap_start(
+    g: TraversableGraph,
+    req: PoseRequest,
+    radius: float,
+    *,
+    first_mile: float = 0.0,
+    clearance: float = 0.0,
+) -> StartNodes:
+    """The start node: the nearest graph node within ``radius``, preferring nodes with at
+    least one edge (a lone node next to the start is usually a box top). With none
+    there, every node within ``first_mile`` whose straight segment from the start keeps
+    ``clearance`` from all obstacle nodes, each entered at the segment's length (the
+    search picks the first mile that gives the cheapest path).
+    """
     if g.n_nodes == 0:
         raise StartNotOnMap("the map has no traversable nodes yet")
     idx, _ = _candidates(g, req, radius)
-    if len(idx) == 0:
-        d, _ = g.tree().query(req.xy)  # type: ignore[attr-defined]
-        raise StartNotOnMap(
-            f"start ({req.xy[0]:.2f}, {req.xy[1]:.2f}) is {float(d):.2f} m from the nearest "
-            f"traversable node (snap radius {radius:.2f} m)"
-        )
-    connected = idx[(g.indptr[idx + 1] - g.indptr[idx]) > 0]
-    return _pick(g, req, connected if len(connected) else idx)
+    if len(idx):
+        connected = idx[(g.indptr[idx + 1] - g.indptr[idx]) > 0]
+        node = _pick(g, req, connected if len(connected) else idx)
+        return StartNodes(np.array([node], np.int64), np.zeros(1), False)
+    if first_mile > radius:
+        far, d = _candidates(g, req, first_mile, k_max=64)
+        ok = [
+            k
+            for k in range(len(far))
+            if g.indptr[far[k] + 1] > g.indptr[far[k]]
+            and _segment_clear(g, req.xy, g.pos[far[k], :2], clearance)
+        ]
+        if ok:
+            return StartNodes(far[ok], d[ok], True)
+    dmin, _ = g.tree().query(req.xy)  # type: ignore[attr-defined]
+    raise StartNotOnMap(
+        f"start ({req.xy[0]:.2f}, {req.xy[1]:.2f}) is {float(dmin):.2f} m from the nearest "
+        f"traversable node (snap radius {radius:.2f} m"
+        + (f", no clear first mile within {first_mile:.2f} m)" if first_mile > radius else ")")
+    )
 
 
 def snap_goal(
-    g: TraversableGraph, req: PoseRequest, start: int, radius: float, clearance: float
+    g: TraversableGraph,
+    req: PoseRequest,
+    start: StartNodes,
+    radius: float,
+    clearance: float,
+    *,
+    explore: bool = False,
 ) -> tuple[int, bool]:
     """(graph index, is_subgoal) of the goal.
 
-    1. A node of the start's component within ``radius``: the goal node.
+    1. A node of a start component within ``radius``: the goal node.
     2. Else an obstacle node within ``clearance``: ``GoalOccupied``.
-    3. Else a node of another component within ``radius``: ``NoPathFound``.
-    4. Else the goal is in unknown space: the sub-goal, the contour node of the start's
+    3. Else a node of another component within ``radius``: ``NoPathFound`` (with
+       ``explore``, the sub-goal of 4: the map may just have a gap).
+    4. Else the goal is in unknown space: the sub-goal, the contour node of a start
        component nearest to the goal in xy.
     """
-    comp = g.component[start]
+    comps = np.unique(g.component[start.nodes])
     idx, _ = _candidates(g, req, radius)
-    same = idx[g.component[idx] == comp]
+    same = idx[np.isin(g.component[idx], comps)]
     if len(same):
         return _pick(g, req, same), False
     where = f"goal ({req.xy[0]:.2f}, {req.xy[1]:.2f})"
@@ -104,9 +157,9 @@ def snap_goal(
             raise GoalOccupied(
                 f"{where} is {d_obst:.2f} m from an obstacle node (clearance {clearance:.2f} m)"
             )
-    if len(idx):
+    if len(idx) and not explore:
         raise NoPathFound(f"{where} is on the map but not reachable from the start")
-    members = np.flatnonzero(g.component == comp)
+    members = np.flatnonzero(np.isin(g.component, comps))
     frontier = members[g.contour[members]]
     pool = frontier if len(frontier) else members
     d = np.hypot(*(g.pos[pool, :2] - req.xy).T)

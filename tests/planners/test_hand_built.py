@@ -18,12 +18,15 @@ from topo_nav.planners import (
 
 GRAPH_PLANNERS = ("dijkstra", "astar", "networkx")
 
+# plans strictly on the map's tra edges (no proximity links)
+STRICT = PlannerParams(link_radius_cells=0.0)
+
 
 @pytest.mark.parametrize("name", GRAPH_PLANNERS)
 def test_lattice_corner_to_corner_costs_the_manhattan_distance(
     lattice4: TopoMap, name: str
 ) -> None:
-    plan = get_planner(name).plan(lattice4, (0.0, 0.0), (3.0, 3.0))
+    plan = get_planner(name, STRICT).plan(lattice4, (0.0, 0.0), (3.0, 3.0))
     assert plan.cost == pytest.approx(6.0)
     assert plan.length == pytest.approx(6.0)
     assert plan.node_ids[0] == 0 and plan.node_ids[-1] == 15
@@ -47,7 +50,7 @@ def test_blocking_an_edge_yields_the_next_best_route(name: str) -> None:
     m.add_edge(ids[1], up[0], ("pos", "tra"))
     m.add_edge(up[0], up[1], ("pos", "tra"))
     m.add_edge(up[1], ids[2], ("pos", "tra"))
-    p = get_planner(name, PlannerParams(clearance=0.0))
+    p = get_planner(name, PlannerParams(link_radius_cells=0.0, clearance=0.0))
     direct = p.plan(m, (0, 0), (3, 0))
     assert direct.node_ids.tolist() == [0, 1, 2, 3]
     assert direct.cost == pytest.approx(3.0)
@@ -63,7 +66,7 @@ def test_blocking_an_edge_yields_the_next_best_route(name: str) -> None:
 
 @pytest.mark.parametrize("name", GRAPH_PLANNERS)
 def test_the_impossible_direction_raises_no_path_found(two_islands: TopoMap, name: str) -> None:
-    p = get_planner(name)
+    p = get_planner(name, STRICT)
     assert p.plan(two_islands, (0, 0), (2, 0)).cost == pytest.approx(2.0)
     with pytest.raises(NoPathFound, match="not reachable"):
         p.plan(two_islands, (0, 0), (2, 5))
@@ -90,7 +93,9 @@ def test_cost_model_matches_a_hand_computation() -> None:
     # edge b–c: {a, d}
     c_bc = 1.0 + alpha * (r[b] + r[c] + (r[a] + r[d]) / 2)
     for name in GRAPH_PLANNERS:
-        plan = get_planner(name, PlannerParams(alpha=alpha, clearance=0.0)).plan(m, (0, 0), (2, 0))
+        plan = get_planner(
+            name, PlannerParams(link_radius_cells=0.0, alpha=alpha, clearance=0.0)
+        ).plan(m, (0, 0), (2, 0))
         assert plan.node_ids.tolist() == [a, b, c]
         assert plan.cost == pytest.approx(c_ab + c_bc, rel=1e-12)
         assert plan.length == pytest.approx(2.0)
@@ -106,11 +111,13 @@ def test_steep_and_untraversable_nodes_are_left_out() -> None:
     w = m.add_node((1, 2, 0), traversable=False)
     for u, v in [(a, s), (s, c), (a, w), (w, c)]:
         m.add_edge(u, v, ("pos", "tra"))
-    p = get_planner("astar", PlannerParams(clearance=0.0))
+    p = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.0))
     with pytest.raises(NoPathFound):
         p.plan(m, (0, 0), (2, 0))
     # at a 30° limit the steep node is fine again
-    p30 = get_planner("astar", PlannerParams(clearance=0.0, max_slope_deg=30.0))
+    p30 = get_planner(
+        "astar", PlannerParams(link_radius_cells=0.0, clearance=0.0, max_slope_deg=30.0)
+    )
     assert p30.plan(m, (0, 0), (2, 0)).node_ids.tolist() == [a, s, c]
 
 
@@ -126,15 +133,19 @@ def test_nodes_within_the_clearance_of_an_obstacle_are_avoided() -> None:
             m.add_edge(u, v, ("pos", "tra"))
     m.add_edge(top[0], low[0], ("pos", "tra"))
     m.add_edge(top[4], low[4], ("pos", "tra"))
-    tight = get_planner("astar", PlannerParams(clearance=0.1)).plan(m, (0, 0), (4, 0))
+    tight = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.1)).plan(
+        m, (0, 0), (4, 0)
+    )
     assert tight.node_ids.tolist() == top
-    safe = get_planner("astar", PlannerParams(clearance=0.3)).plan(m, (0, 0), (4, 0))
+    safe = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.3)).plan(
+        m, (0, 0), (4, 0)
+    )
     assert top[2] not in safe.node_ids.tolist()
     assert safe.cost == pytest.approx(6.0)
 
 
 def test_a_node_path_ends_with_the_goal_yaw(lattice4: TopoMap) -> None:
-    plan = get_planner("astar").plan(lattice4, (0, 0, 0.0), (3, 0, 1.25))
+    plan = get_planner("astar", STRICT).plan(lattice4, (0, 0, 0.0), (3, 0, 1.25))
     assert plan.poses[-1, 2] == pytest.approx(1.25)
     # yaw along the path elsewhere: the path runs along +x
     np.testing.assert_allclose(plan.poses[:-1, 2], 0.0)
@@ -146,7 +157,7 @@ def test_registry_lists_the_planners_and_refuses_unknown_names() -> None:
 
     assert set(available_planners()) == {"dijkstra", "astar", "networkx", "ompl"}
     for name in available_planners():
-        assert get_planner(name).name == name
+        assert get_planner(name, STRICT).name == name
     assert get_planner(params=PlannerParams(planner="dijkstra")).name == "dijkstra"
     with pytest.raises(InvalidPlanner, match="available: dijkstra"):
         get_planner("bfs")
@@ -174,16 +185,16 @@ def test_an_edge_grazing_an_obstacle_is_left_out() -> None:
     m.add_node((0.5, 0.2, 0.5), traversable=False)
     for u, v in [(a, b), (a, c), (c, b)]:
         m.add_edge(u, v, ("pos", "tra"))
-    p = get_planner("astar", PlannerParams(clearance=0.3))
+    p = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.3))
     assert p.plan(m, (0, 0), (1, 0)).node_ids.tolist() == [a, c, b]
     assert p.path_cost(m, [a, b]) is None  # type: ignore[attr-defined]
-    loose = get_planner("astar", PlannerParams(clearance=0.1))
+    loose = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.1))
     assert loose.plan(m, (0, 0), (1, 0)).node_ids.tolist() == [a, b]
     assert loose.path_cost(m, [a, b]) == pytest.approx(1.0)  # type: ignore[attr-defined]
 
 
 def test_path_cost_tracks_the_map(lattice4: TopoMap) -> None:
-    p = get_planner("dijkstra")
+    p = get_planner("dijkstra", STRICT)
     path = [0, 1, 2, 3]
     assert p.path_cost(lattice4, path) == pytest.approx(3.0)  # type: ignore[attr-defined]
     assert p.path_cost(lattice4, [0, 2]) is None  # type: ignore[attr-defined]  # no edge
@@ -192,3 +203,30 @@ def test_path_cost_tracks_the_map(lattice4: TopoMap) -> None:
     lattice4.remove_node(3)
     assert p.path_cost(lattice4, [0, 1]) == pytest.approx(1.0)  # type: ignore[attr-defined]
     assert p.path_cost(lattice4, [2, 3]) is None  # type: ignore[attr-defined]
+
+
+def test_proximity_links_bridge_gaps_in_the_learned_topology() -> None:
+    # two strips 0.6 m apart with no tra edge between them (cell 0.5 m: links reach
+    # 0.75 m); a third strip is 0.6 m away but 0.2 m higher (a step): not linked
+    m = TopoMap(cell_size=0.5)
+    a = [m.add_node((x * 0.5, 0.0, 0.0), traversable=True) for x in range(3)]
+    b = [m.add_node((x * 0.5, 0.6, 0.0), traversable=True) for x in range(3)]
+    c = [m.add_node((x * 0.5, -0.6, 0.2), traversable=True) for x in range(3)]
+    for row in (a, b, c):
+        for u, v in itertools.pairwise(row):
+            m.add_edge(u, v, ("pos", "tra"))
+    strict = PlannerParams(link_radius_cells=0.0, clearance=0.0, snap_radius=0.3)
+    with pytest.raises(NoPathFound):
+        get_planner("astar", strict).plan(m, (0.0, 0.0), (1.0, 0.6))
+    linked = get_planner("astar", PlannerParams(clearance=0.0, snap_radius=0.3))
+    plan = linked.plan(m, (0.0, 0.0), (1.0, 0.6))
+    assert plan.cost == pytest.approx(1.0 + 0.6)
+    with pytest.raises(NoPathFound):  # the step is not bridged
+        linked.plan(m, (0.0, 0.0), (1.0, -0.6))
+    # a wall node between the first two strips stops the links that would graze it
+    m.add_node((0.5, 0.3, 0.4), traversable=False)
+    walled = get_planner("astar", PlannerParams(clearance=0.2, snap_radius=0.3))
+    plan = walled.plan(m, (0.0, 0.0), (1.0, 0.6))
+    xs = plan.positions[:, 0]
+    crossing = np.flatnonzero(np.diff(plan.positions[:, 1]) != 0)
+    assert all(abs(xs[k] - 0.5) > 0.2 for k in crossing)

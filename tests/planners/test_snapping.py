@@ -21,9 +21,12 @@ from topo_nav.planners import (
 )
 from topo_nav.planners.synthetic import lattice_map
 
+# plans strictly on the map's tra edges (no proximity links)
+STRICT = PlannerParams(link_radius_cells=0.0)
+
 
 def test_start_and_goal_snap_to_the_nearest_traversable_node(lattice4: TopoMap) -> None:
-    plan = get_planner("astar").plan(lattice4, (0.3, -0.2), (2.8, 3.4))
+    plan = get_planner("astar", STRICT).plan(lattice4, (0.3, -0.2), (2.8, 3.4))
     assert plan.node_ids[0] == 0  # (0, 0)
     assert plan.node_ids[-1] == 15  # (3, 3)
     assert not plan.subgoal
@@ -44,19 +47,21 @@ def test_a_4x4_pose_snaps_in_3d_and_gives_the_yaw() -> None:
     goal[:3, 3] = [2.0, 0.0, 2.0]
     c, s = np.cos(0.5), np.sin(0.5)
     goal[:2, :2] = [[c, -s], [s, c]]
-    plan = get_planner("astar", PlannerParams(clearance=0.0)).plan(m, start, goal)
+    plan = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.0)).plan(
+        m, start, goal
+    )
     assert plan.node_ids.tolist() == high
     assert plan.poses[-1, 2] == pytest.approx(0.5)
 
 
 def test_start_off_the_map_raises_start_not_on_map(lattice4: TopoMap) -> None:
     with pytest.raises(StartNotOnMap, match=r"start \(10.00, 10.00\) is .* m from"):
-        get_planner("astar").plan(lattice4, (10.0, 10.0), (0.0, 0.0))
+        get_planner("astar", STRICT).plan(lattice4, (10.0, 10.0), (0.0, 0.0))
 
 
 def test_goal_in_unknown_space_goes_to_the_nearest_contour_node(lattice4: TopoMap) -> None:
     # (7, 1.2) is 4 m right of the lattice: the sub-goal is the contour node (3, 1)
-    plan = get_planner("astar").plan(lattice4, (0.0, 1.0), (7.0, 1.2))
+    plan = get_planner("astar", STRICT).plan(lattice4, (0.0, 1.0), (7.0, 1.2))
     assert plan.subgoal
     np.testing.assert_allclose(plan.positions[-1], [3.0, 1.0, 0.0])
     assert plan.cost == pytest.approx(3.0)
@@ -65,7 +70,7 @@ def test_goal_in_unknown_space_goes_to_the_nearest_contour_node(lattice4: TopoMa
 def test_the_sub_goal_is_reachable_from_the_start(two_islands: TopoMap) -> None:
     # the goal is nearest to island B, but only island A is reachable: its contour node
     # nearest to the goal is chosen
-    plan = get_planner("astar").plan(two_islands, (0.0, 0.0), (4.0, 7.0))
+    plan = get_planner("astar", STRICT).plan(two_islands, (0.0, 0.0), (4.0, 7.0))
     assert plan.subgoal
     np.testing.assert_allclose(plan.positions[-1], [2.0, 0.0, 0.0])
 
@@ -75,11 +80,11 @@ def test_contour_candidates_are_the_maps_flags_and_the_angular_gap_rule() -> Non
     # the 9 interior nodes have neighbours every 90°. The learner's flag on the centre
     # node (id 12) adds it to the sub-goal candidates.
     m = lattice_map(5)
-    graph = get_planner("astar").graph(m)  # type: ignore[attr-defined]
+    graph = get_planner("astar", STRICT).graph(m)  # type: ignore[attr-defined]
     border = {i for i in range(25) if i % 5 in (0, 4) or i // 5 in (0, 4)}
     assert set(graph.ids[graph.contour].tolist()) == border
     m.set_flags([12], contour=True)
-    graph = get_planner("astar").graph(m)  # type: ignore[attr-defined]
+    graph = get_planner("astar", STRICT).graph(m)  # type: ignore[attr-defined]
     assert set(graph.ids[graph.contour].tolist()) == border | {12}
 
 
@@ -90,14 +95,18 @@ def test_goal_next_to_an_obstacle_is_occupied() -> None:
         m.add_edge(u, v, ("pos", "tra"))
     m.add_node((5.0, 0.0, 0.4), traversable=False)  # a post in unknown surroundings
     with pytest.raises(GoalOccupied, match="obstacle"):
-        get_planner("astar", PlannerParams(clearance=0.3)).plan(m, (0, 0), (5.1, 0.0))
+        get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.3)).plan(
+            m, (0, 0), (5.1, 0.0)
+        )
     # a ceiling node 3 m above is not an obstacle to the goal below it
     m2 = TopoMap(cell_size=1.0)
     ids = [m2.add_node((float(x), 0.0, 0.0), traversable=True) for x in range(3)]
     for u, v in itertools.pairwise(ids):
         m2.add_edge(u, v, ("pos", "tra"))
     m2.add_node((2.0, 0.1, 3.0), traversable=False)
-    plan = get_planner("astar", PlannerParams(clearance=0.3)).plan(m2, (0, 0), (2.0, 0.1))
+    plan = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.3)).plan(
+        m2, (0, 0), (2.0, 0.1)
+    )
     assert plan.node_ids[-1] == ids[2]
 
 
@@ -106,16 +115,16 @@ def test_goal_next_to_an_obstacle_is_occupied() -> None:
 )
 def test_bad_goals_raise_goal_not_on_map(lattice4: TopoMap, goal: object) -> None:
     with pytest.raises(GoalNotOnMap):
-        get_planner("astar").plan(lattice4, (0.0, 0.0), goal)  # type: ignore[arg-type]
+        get_planner("astar", STRICT).plan(lattice4, (0.0, 0.0), goal)  # type: ignore[arg-type]
 
 
 def test_an_empty_map_raises_start_not_on_map() -> None:
     with pytest.raises(StartNotOnMap, match="no traversable nodes"):
-        get_planner("dijkstra").plan(TopoMap(), (0.0, 0.0), (1.0, 0.0))
+        get_planner("dijkstra", STRICT).plan(TopoMap(), (0.0, 0.0), (1.0, 0.0))
 
 
 def test_the_plan_follows_map_changes(lattice4: TopoMap) -> None:
-    p = get_planner("astar")
+    p = get_planner("astar", STRICT)
     first = p.plan(lattice4, (0, 0), (3, 0))
     assert first.node_ids.tolist() == [0, 1, 2, 3]
     lattice4.remove_node(2)  # the graph cache notices the new revision
@@ -141,7 +150,7 @@ class _CancelAfterPolls(CancelToken):
 
 def test_cancel_before_and_during_the_search() -> None:
     m = lattice_map(400)  # 160 000 nodes: a corner-to-corner search spans many slices
-    p = get_planner("dijkstra")
+    p = get_planner("dijkstra", STRICT)
     token = CancelToken()
     token.cancel()
     with pytest.raises(PlanningCancelled):
@@ -156,13 +165,13 @@ def test_cancel_before_and_during_the_search() -> None:
 
 def test_a_search_past_its_budget_times_out() -> None:
     m = lattice_map(400)
-    p = get_planner("dijkstra", PlannerParams(timeout_s=1e-9))
+    p = get_planner("dijkstra", PlannerParams(link_radius_cells=0.0, timeout_s=1e-9))
     with pytest.raises(PlanningTimedOut):
         p.plan(m, (0, 0), (399, 399))
 
 
 def test_planning_from_two_threads_gives_the_same_answers(lattice4: TopoMap) -> None:
-    p = get_planner("astar")
+    p = get_planner("astar", STRICT)
     results: list[float] = []
 
     def work() -> None:

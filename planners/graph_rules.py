@@ -1,0 +1,126 @@
+"""The rules that turn a map's nodes and ``tra`` edges into the planning graph: which
+nodes are too close to obstacles, which edges graze them, and the proximity links that
+bridge gaps in the learned ``tra`` topology. All vectorised over scipy ``cKDTree``s."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from topo_nav.planners.plan import Embodiment
+
+
+def _band(dz: NDArray[np.float64], body: Embodiment) -> NDArray[np.bool_]:
+    """Height differences (obstacle − floor) in the body band: from a step below the
+    floor to the body height above it (lower is a drop, higher is overhead)."""
+    return (dz >= -body.max_step_height) & (dz <= body.height)
+
+
+def clearance_blocked(
+    xy: NDArray[np.float64],
+    z: NDArray[np.float64],
+    candidate: NDArray[np.bool_],
+    clearance: float,
+    body: Embodiment,
+) -> NDArray[np.bool_]:
+    """(N,) True for candidate nodes closer than ``clearance`` in xy to an obstacle node:
+    a non-candidate node in the body band, or a flat node more than a step above (a box
+    top)."""
+    from scipy.spatial import cKDTree
+
+    blocked = np.zeros(len(xy), bool)
+    cand = np.flatnonzero(candidate)
+    if clearance <= 0.0 or len(cand) == 0:
+        return blocked
+    tree_c = cKDTree(xy[cand])
+    obst = np.flatnonzero(~candidate)
+    if len(obst):
+        pairs = tree_c.sparse_distance_matrix(cKDTree(xy[obst]), clearance, output_type="ndarray")
+        i, j = cand[pairs["i"]], obst[pairs["j"]]
+        blocked[i[_band(z[j] - z[i], body)]] = True
+    pairs = tree_c.sparse_distance_matrix(tree_c, clearance, output_type="ndarray")
+    i, j = cand[pairs["i"]], cand[pairs["j"]]
+    dz = z[j] - z[i]
+    blocked[i[(dz > body.max_step_height) & (dz <= body.height)]] = True
+    return blocked
+
+
+def csr_pairs(indptr: NDArray[np.int64], indices: NDArray[np.int32]) -> NDArray[np.int64]:
+    """(E, 2) undirected edges u < v of a symmetric CSR."""
+    src = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    one = src < indices
+    return np.stack([src[one], indices[one].astype(np.int64)], axis=1)
+
+
+def csr_from_pairs(n: int, pairs: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int32]]:
+    """Symmetric CSR (indptr (n+1,), sorted indices) of undirected ``pairs`` (E, 2)."""
+    u = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    v = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.lexsort((v, u))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(u, minlength=n))]).astype(np.int64)
+    return indptr, np.ascontiguousarray(v[order].astype(np.int32))
+
+
+def grazing_pairs(
+    pos: NDArray[np.float64],
+    pairs: NDArray[np.int64],
+    obstacle_pos: NDArray[np.float64],
+    clearance: float,
+    body: Embodiment,
+) -> NDArray[np.bool_]:
+    """(E,) True for edges whose xy segment passes closer than ``clearance`` to an
+    obstacle node in the body band of its lower end: both ends can be clear of a wall
+    node while the straight line between them grazes it."""
+    from scipy.spatial import cKDTree
+
+    hit_any = np.zeros(len(pairs), bool)
+    if clearance <= 0.0 or len(obstacle_pos) == 0 or len(pairs) == 0:
+        return hit_any
+    a, b = pos[pairs[:, 0]], pos[pairs[:, 1]]
+    mid = 0.5 * (a[:, :2] + b[:, :2])
+    half = 0.5 * np.hypot(*(b[:, :2] - a[:, :2]).T)
+    near = cKDTree(mid).sparse_distance_matrix(
+        cKDTree(obstacle_pos[:, :2]), clearance + float(half.max()), output_type="ndarray"
+    )
+    e, o = near["i"], near["j"]
+    if len(e) == 0:
+        return hit_any
+    pa, q = a[e, :2], obstacle_pos[o, :2]
+    ab = b[e, :2] - pa
+    t = np.einsum("ij,ij->i", q - pa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+    d = np.hypot(*(q - (pa + np.clip(t, 0.0, 1.0)[:, None] * ab)).T)
+    dz = obstacle_pos[o, 2] - np.minimum(a[e, 2], b[e, 2])
+    hit_any[np.unique(e[(d < clearance) & _band(dz, body)])] = True
+    return hit_any
+
+
+def proximity_links(
+    pos: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    pairs: NDArray[np.int64],
+    radius: float,
+    max_step: float,
+) -> NDArray[np.int64]:
+    """(L, 2) extra edges u < v between graph nodes within ``radius`` (xy) that the map
+    does not join, where the step |n̄·(p_v − p_u)| (n̄ the mean unit normal, the same
+    test the learners use for ``tra``) is at most ``max_step``.
+
+    Why: ATC-DT joins two nodes only when one input has both within V_thv, and ages the
+    edge out when later inputs (sparse, far from the sensor) do not; the learned ``tra``
+    topology then has holes where the floor is known and flat. The caller still drops
+    links that graze an obstacle.
+    """
+    from scipy.spatial import cKDTree
+
+    cand = cKDTree(pos[:, :2]).query_pairs(radius, output_type="ndarray").astype(np.int64)
+    if len(cand) == 0:
+        return np.zeros((0, 2), np.int64)
+    cand = np.sort(cand, axis=1)
+    if len(pairs):
+        n = len(pos)
+        known = np.isin(cand[:, 0] * n + cand[:, 1], pairs[:, 0] * n + pairs[:, 1])
+        cand = cand[~known]
+    nbar = normals[cand[:, 0]] + normals[cand[:, 1]]
+    nbar /= np.maximum(np.linalg.norm(nbar, axis=1, keepdims=True), 1e-12)
+    step = np.abs(np.einsum("ij,ij->i", nbar, pos[cand[:, 1]] - pos[cand[:, 0]]))
+    return cand[step <= max_step]

@@ -112,15 +112,14 @@ class Scene:
 
 
 def _dot3(a: F64, bt: F64) -> F64:
-    """(K, R) = a (K, 3) @ bt (3, R) as three broadcast multiply-adds.
+    """(K, R) = a (K, 3) @ bt (3, R), single-threaded.
 
     BLAS multi-threads this skinny product and then loses 10-50x when the cores are
-    busy (other processes, parallel test runs); plain ufuncs stay single-threaded.
+    busy (other processes, parallel test runs). ``einsum`` without ``optimize`` runs its
+    own sum-of-products loop on one thread and allocates only the output (three
+    broadcast multiply-adds were 5-20x slower: two extra (K, R) temporaries).
     """
-    out = np.multiply(a[:, 0:1], bt[0])
-    out += a[:, 1:2] * bt[1]
-    out += a[:, 2:3] * bt[2]
-    return out
+    return np.einsum("kj,jr->kr", a, bt)
 
 
 def _reachable(scene: Scene, origin: F64, dirs_t: F64, max_range: float) -> NDArray[np.bool_]:

@@ -122,7 +122,9 @@ def simulate_scan(
     """
     dirs = scan_directions(spec, frame_index, rng)
     rot, origin = sensor_pose[:3, :3], sensor_pose[:3, 3]
-    t, obj, _ = cast(scene, origin, dirs @ rot.T, spec.max_range, with_normals=False)
+    # einsum, not BLAS: see raycast._dot3 (threaded BLAS stalls on busy cores)
+    world_dirs = np.einsum("rj,kj->rk", dirs, rot)
+    t, obj, _ = cast(scene, origin, world_dirs, spec.max_range, with_normals=False)
     hit = np.isfinite(t)
     rng_noise = rng.standard_normal(int(hit.sum())) * spec.noise_sigma
     r = t[hit] + rng_noise

@@ -247,7 +247,7 @@ class Simulator:
         self.frame_index += 1
         odom = self.odom_pose
         odom_sensor = self.sensor_pose(odom)
-        world_pts = pts @ odom_sensor[:3, :3].T + odom_sensor[:3, 3]
+        world_pts = np.einsum("rj,kj->rk", pts, odom_sensor[:3, :3]) + odom_sensor[:3, 3]
         return Frame(
             points=world_pts.astype(np.float32),
             pose=odom,

@@ -287,7 +287,13 @@ class Navigator:
             return
         t0 = time.perf_counter()
         path_cost = getattr(self.planner, "path_cost", None)
-        cost_now = path_cost(self.mapper.map_, self._remaining_ids()) if path_cost else None
+        ids = self._remaining_ids()
+        cost_now = path_cost(self.mapper.map_, ids) if path_cost else None
+        if cost_now is not None and self._blocked:
+            live = {e for e, until in self._blocked.items() if until > self._stamp}
+            hops = zip(ids[:-1].tolist(), ids[1:].tolist(), strict=True)
+            if any((a, b) in live or (b, a) in live for a, b in hops):
+                cost_now = None  # a local obstacle vetoed an edge of the path
         if cost_now is None:
             try:
                 self._adopt(self._make_plan())

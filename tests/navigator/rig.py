@@ -1,5 +1,5 @@
-"""Navigator test rig (fixtures in conftest.py): a hand-built map behind a ``MapSource`` and a unicycle that
-integrates the navigator's commands (the robot, without a simulator)."""
+"""Navigator test rig (fixtures in conftest.py): a hand-built map behind a
+``MapSource`` and a unicycle that integrates the navigator's commands."""
 
 from __future__ import annotations
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 
@@ -30,7 +31,7 @@ def test_a_goal_is_reached_with_feedback_and_callbacks(lattice_rig: Rig) -> None
     assert math.hypot(lattice_rig.robot.x - 5.0, lattice_rig.robot.y - 1.0) <= 0.3
     # distance remaining falls (to within pursuit jitter) and ETA is distance / speed
     assert remaining[0] == pytest.approx(5.0, abs=0.1)
-    assert all(b <= a + 0.05 for a, b in zip(remaining, remaining[1:], strict=False))
+    assert all(b <= a + 0.05 for a, b in itertools.pairwise(remaining))
     fb = h.feedback
     assert fb.eta == pytest.approx(fb.distance_remaining / lattice_rig.nav.max_linear)
     assert h.result.driven_length == pytest.approx(5.0, abs=0.4)

@@ -181,3 +181,33 @@ def test_the_documented_example_is_a_valid_world() -> None:
     block = text.split("## Example", 1)[1].split("```yaml", 1)[1].split("```", 1)[0]
     w = world_from_dict(yaml.safe_load(block), str(doc))
     assert w.name == "obstacle-removal" and len(w.objects) == 4 and len(w.events) == 1
+
+
+def test_profile_path_is_relative_to_the_world_file(tmp_path: Path) -> None:
+    from topo_nav.robots import load_profile
+
+    robot = load_profile("crawler").to_dict() | {"name": "mine", "max_step_height": 0.02}
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "mine.yaml").write_text(yaml.safe_dump(robot), encoding="utf-8")
+    doc = yaml.safe_load(yaml.safe_dump(GOOD))
+    doc["robot"]["profile"] = "robots/mine.yaml"
+    w = load_world(write(tmp_path, doc))
+    assert w.load_profile().name == "mine" and w.load_profile().max_step_height == 0.02
+
+
+def test_moved_keeps_or_sets_heights() -> None:
+    from topo_nav.sim import Cylinder
+    from topo_nav.sim.primitives import moved
+
+    box = Box(id="b", center=(1.0, 2.0, 0.4), size=(1.0, 1.0, 0.8))
+    assert moved(box, (3.0, 4.0)).center == (3.0, 4.0, 0.4)
+    assert moved(box, (3.0, 4.0, 0.9), yaw=0.5) == Box(
+        id="b", center=(3.0, 4.0, 0.9), size=(1.0, 1.0, 0.8), yaw=0.5
+    )
+    wall = Wall(id="w", start=(0.0, 0.0), end=(2.0, 0.0))
+    m = moved(wall, (5.0, 5.0, 0.2))
+    assert (m.start, m.end, m.base) == ((4.0, 5.0), (6.0, 5.0), 0.2)
+    cyl = Cylinder(id="c", center=(0.0, 0.0), radius=0.1, height=1.0)
+    assert moved(cyl, (1.0, 1.0, 0.3)) == Cylinder(
+        id="c", center=(1.0, 1.0), radius=0.1, height=1.0, base=0.3
+    )

@@ -23,6 +23,7 @@ def _reference_for(atc: ATCDT) -> ATCDTReference:
         max_slope=atc.robot.max_slope,
         contour_gap=atc.contour_gap,
         max_degree=atc.params.max_degree,
+        min_edge_age_threshold=atc.params.min_edge_age_threshold,
     )
 
 
@@ -48,12 +49,17 @@ def _compare(atc: ATCDT, ref: ATCDTReference) -> None:
     assert atc.deleted_edges_ == ref.deleted_count
 
 
-@pytest.mark.parametrize(("seed", "edge_age_reset"), [(0, 0), (1, 0), (2, 1)])
-def test_same_map_as_reference_on_a_fixed_seed(seed: int, edge_age_reset: int) -> None:
+@pytest.mark.parametrize(
+    ("seed", "edge_age_reset", "age_floor"), [(0, 0, 40.0), (1, 0, 0.0), (2, 1, 10.0)]
+)
+def test_same_map_as_reference_on_a_fixed_seed(
+    seed: int, edge_age_reset: int, age_floor: float
+) -> None:
     robot = load_profile("crawler")
-    atc = ATCDT(
-        ATCDTParams(samples_per_frame=1500, edge_age_reset=edge_age_reset), robot, seed=seed
+    params = ATCDTParams(
+        samples_per_frame=1500, edge_age_reset=edge_age_reset, min_edge_age_threshold=age_floor
     )
+    atc = ATCDT(params, robot, seed=seed)
     ref = _reference_for(atc)
     for frame in scene_frames(seed, n_frames=6, n_points=2000):
         idx = atc.sample_indices(len(frame))
@@ -97,4 +103,5 @@ _KW = (
     "max_slope",
     "contour_gap",
     "max_degree",
+    "min_edge_age_threshold",
 )

@@ -184,8 +184,13 @@ def _key(ix: int, iy: int, iz: int) -> np.int64:
 @nb.njit(cache=True, inline="always")
 def _slot(keys: NDArray[np.int64], key: np.int64) -> np.int64:
     mask = np.int64(keys.shape[0] - 1)
-    h = np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)
-    i = np.int64((h >> np.uint64(20)) & np.uint64(mask))
+    # splitmix64 finaliser: every key bit reaches the low bits (a bare multiply leaves
+    # the x cell coordinate, packed in the top bits, out of the index)
+    h = np.uint64(key) + np.uint64(0x9E3779B97F4A7C15)
+    h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    h = h ^ (h >> np.uint64(31))
+    i = np.int64(h & np.uint64(mask))
     while keys[i] != key and keys[i] != _EMPTY:
         i = (i + np.int64(1)) & mask
     return i

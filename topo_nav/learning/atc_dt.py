@@ -163,6 +163,7 @@ class ATCDT:
             float(stamp),
             robot,
             self._edge_stats,
+            float(self.params.min_edge_age_threshold),
             self._mark,
             m.revision,
             touched,

@@ -10,7 +10,10 @@ Edge-age threshold (Toda & Masuyama, IEEE Access 2024, Eq. 9–10, SOINN+ style)
     g_max = ḡ_del·|Γ_del|/(|Γ_del|+|Γ|) + g_thr·(1 − |Γ_del|/(|Γ_del|+|Γ|))
 
 Γ_del (all edges ever deleted by this rule) is kept as two running numbers in
-``edge_stats`` = [count, sum of ages]; edges of s1 older than g_max lose every topology.
+``edge_stats`` = [count, sum of ages]; edges of s1 older than max(g_max,
+``min_age_threshold``) lose every topology. (Once |Γ_del| ≫ |Γ|, g_max is the mean
+deleted age, a fixed point near where it started; the floor keeps edges whose lens
+between two nodes is sampled rarely, as on floors seen at grazing angles.)
 Quartiles interpolate linearly between order statistics (numpy's default).
 """
 
@@ -197,6 +200,7 @@ def fit_frame(
     stamp: float,
     robot: int,
     edge_stats: NDArray[np.float64],
+    min_age_threshold: float,
     mark: NDArray[np.int64],
     mark_val: int,
     touched: NDArray[np.int64],
@@ -294,7 +298,7 @@ def fit_frame(
                 n_e += 1
         if n_e == 0:
             continue
-        g_max = edge_age_threshold(ages, n_e, edge_stats)
+        g_max = max(edge_age_threshold(ages, n_e, edge_stats), min_age_threshold)
         for k in range(kmax):
             j = st.nbr[s1, k]
             if j >= 0 and st.age[s1, k] > g_max:

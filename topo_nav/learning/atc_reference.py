@@ -27,7 +27,7 @@ class ATCDTReference:
 
     Args mirror ``ATCDT``'s resolved constants: ``vigilance`` (m), learning-rate
     divisors, ``edge_age_reset``, ``cos_nor``, ``max_step`` (m), ``max_slope`` (rad),
-    ``contour_gap`` (rad), ``max_degree``.
+    ``contour_gap`` (rad), ``max_degree``, ``min_edge_age_threshold``.
     """
 
     def __init__(
@@ -42,6 +42,7 @@ class ATCDTReference:
         max_slope: float = math.radians(20.0),
         contour_gap: float = math.radians(135.0),
         max_degree: int = 16,
+        min_edge_age_threshold: float = 40.0,
     ) -> None:
         self.vigilance = vigilance
         self.winner_divisor = winner_divisor
@@ -52,6 +53,7 @@ class ATCDTReference:
         self.max_slope = max_slope
         self.contour_gap = contour_gap
         self.max_degree = max_degree
+        self.min_edge_age_threshold = min_edge_age_threshold
         self.pos = np.zeros((0, 3))
         self.nor = np.zeros((0, 3))
         self.wins = np.zeros(0)
@@ -154,6 +156,7 @@ class ATCDTReference:
                 g_max = (self.deleted_age_sum / self.deleted_count) * w + g_thr * (1.0 - w)
             else:
                 g_max = g_thr
+            g_max = max(g_max, self.min_edge_age_threshold)
             for j in [j for j, e in self.edges[s1].items() if e[1] > g_max]:
                 self.deleted_count += 1.0
                 self.deleted_age_sum += self.edges[s1][j][1]

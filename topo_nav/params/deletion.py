@@ -49,8 +49,9 @@ class DeletionParams:
             miss (−0.4) (OctoMap's defaults).
         log_odds_min, log_odds_max: clamping bounds (−2.0, 3.5): a node that was
             seen many times needs (max − delete_below)/|miss| frames of misses.
-        delete_below: a node whose log-odds fall below this is deleted (−1.2: three
-            misses for a node that was never hit, about twelve for a well-seen one).
+        delete_below: a node whose log-odds fall below this is deleted (−1.0: three
+            misses in a row for a node that was never hit, twelve for one at the
+            upper clamp).
     """
 
     mode: DeletionMode = "visibility"
@@ -70,7 +71,7 @@ class DeletionParams:
     log_odds_miss: float = -0.4
     log_odds_min: float = -2.0
     log_odds_max: float = 3.5
-    delete_below: float = -1.2
+    delete_below: float = -1.0
 
     def __post_init__(self) -> None:
         check(self.sectors >= 1, "sectors", "must be >= 1")

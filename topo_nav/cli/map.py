@@ -1,0 +1,198 @@
+"""``topo-nav map``: build (and, from other modules, inspect and export) global maps.
+
+``map build`` has one frame source per option; each source is a function that yields
+``Frame`` objects (``--world``: ``topo_nav.learning.atc_world.WorldFrames``). A build
+writes, next to ``OUT.topomap``: ``OUT.config.yaml`` (the config used), ``OUT.json``
+(summary and scores) and ``OUT.png`` (top view).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from topo_nav.cli import app
+
+map_app = typer.Typer(
+    name="map", help="Build, inspect and export topological maps.", no_args_is_help=True
+)
+app.add_typer(map_app, name="map")
+
+DELETION_MODES = ("none", "free_area", "visibility", "both")
+
+
+def _config(config: Path | None, deletion: str | None) -> Any:
+    from topo_nav.config import Config, load_config
+    from topo_nav.errors import ConfigError
+
+    cfg = load_config(config) if config is not None else Config()
+    if deletion is not None:
+        if deletion not in DELETION_MODES:
+            raise ConfigError(
+                f"--deletion must be one of {', '.join(DELETION_MODES)}, got {deletion!r}"
+            )
+        cfg = cfg.replace(deletion=replace(cfg.deletion, mode=deletion))  # type: ignore[arg-type]
+    return cfg
+
+
+def _progress(quiet: bool) -> Any:
+    if quiet:
+        return None
+    last = [0.0]
+
+    def report(info: dict[str, float]) -> None:
+        now = time.monotonic()
+        if now - last[0] < 1.0:
+            return
+        last[0] = now
+        typer.echo(
+            f"map build: t={info['time']:6.1f} s  task {int(info['task']) + 1}/"
+            f"{int(info['tasks'])}  frames {int(info['frames'])}  nodes {int(info['nodes'])}",
+            err=True,
+        )
+
+    return report
+
+
+def _side_paths(out: Path) -> tuple[Path, Path, Path]:
+    stem = out.name[: -len(".topomap")] if out.name.endswith(".topomap") else out.name
+    return (
+        out.with_name(f"{stem}.config.yaml"),
+        out.with_name(f"{stem}.json"),
+        out.with_name(f"{stem}.png"),
+    )
+
+
+def build_from_world(
+    world_name: str,
+    *,
+    out: Path,
+    config: Any,
+    robot: str | None,
+    seed: int,
+    quiet: bool,
+) -> dict[str, Any]:
+    """Drive the world's tasks, learn, write the map and its side files; the summary."""
+    import numpy as np
+
+    from topo_nav.config import write_config
+    from topo_nav.learning.atc_figure import outline_of, plot_map
+    from topo_nav.learning.atc_world import map_world
+    from topo_nav.maps.atomic import write_text_atomic
+    from topo_nav.sim import load_world
+    from topo_nav.sim.primitives import solid_of
+
+    world = load_world(world_name)
+    if robot is not None:
+        config = config.replace(robot=robot)
+    profile = robot if robot is not None else None
+    polygon: list[Any] = [None]
+
+    def keep_polygon(frame: Any, mapper: Any) -> None:
+        for _, result in mapper.last_deletions:
+            if result.polygon is not None:
+                polygon[0] = result.polygon
+
+    result = map_world(
+        world,
+        config=config,
+        profile=profile,
+        seed=seed,
+        progress=_progress(quiet),
+        on_frame=keep_polygon,
+    )
+    m = result.mapper.map_
+    out.parent.mkdir(parents=True, exist_ok=True)
+    m.save(out)
+    cfg_path, json_path, png_path = _side_paths(out)
+    config = config.replace(robot=result.mapper.robot.name if robot is None else robot)
+    write_config(config, cfg_path.parent, cfg_path.name)
+    summary = result.summary()
+    summary.update(
+        {"seed": seed, "map": str(out), "config": str(cfg_path), "figure": str(png_path)}
+    )
+    write_text_atomic(json_path, json.dumps(summary, indent=2, default=float) + "\n")
+    deleted = [p for _, p in result.scorer.deleted_positions]
+    score = summary["traversability"]
+    ch = summary["changes"]
+    plot_map(
+        m,
+        png_path,
+        title=(
+            f"{world.name} · {summary['deletion']} · {len(m)} nodes · traversability "
+            f"{100 * score['correct']:.1f} % · stale {100 * ch['stale_fraction']:.0f} %"
+        ),
+        trajectory=result.source.trajectory,
+        free_area=polygon[0],
+        deleted=np.array(deleted) if deleted else None,
+        outlines=[outline_of(solid_of(c.old)) for c in result.source.sim.changes],
+    )
+    return summary
+
+
+def summary_lines(summary: dict[str, Any]) -> list[str]:
+    s = summary
+    t = s["traversability"]
+    c = s["changes"]
+    lines = [
+        f"world       {s['world']} ({s['robot']}), deletion {s['deletion']}, seed {s['seed']}",
+        f"frames      {s['frames']}  ({s['frames_per_s']:.1f} frames/s overall, mapper "
+        f"{s['mapper_ms_per_frame']:.1f} ms/frame)",
+        f"nodes       {s['nodes']}  ({100 * s['traversable_share']:.1f} % traversable); edges "
+        + ", ".join(f"{k} {v}" for k, v in s["edges"].items()),
+        f"labels      {100 * t['correct']:.1f} % correct ({100 * t['correct_strict']:.1f} % "
+        f"strict) against the simulator's surfaces",
+    ]
+    if c["changes"]:
+        lines.append(
+            f"changes     {', '.join(c['changes'])}: stale {c['stale']}/{c['stale_candidates']} "
+            f"({100 * c['stale_fraction']:.1f} %), left at the end {c['remaining_at_end']}, "
+            f"over-deleted {c['over_deleted']} (walls {c['over_deleted_walls']})"
+        )
+    lines.append(f"wrote       {s['map']}, {s['config']}, {s['figure']}")
+    if not s["success"]:
+        lines.append("warning     the robot did not reach every goal (collision or time-out)")
+    return lines
+
+
+@map_app.command("build")
+def build(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output map file (.topomap).")],
+    world: Annotated[
+        str | None,
+        typer.Option("--world", "-w", help="Built-in world name or world YAML file."),
+    ] = None,
+    deletion: Annotated[
+        str | None,
+        typer.Option(help="Node deletion: none, free_area, visibility or both."),
+    ] = None,
+    robot: Annotated[
+        str | None, typer.Option(help="Robot profile (name or YAML) instead of the world's.")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the learner and the simulated LiDAR.")] = 0,
+    config: Annotated[
+        Path | None, typer.Option("--config", "-c", help="Run configuration (YAML).")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
+) -> None:
+    """Learn an ATC-DT global map from a source of frames and write it.
+
+    --world drives the simulator through the world's tasks (plain follower through the
+    via points, events applied on arrival). Exit code 1 when the robot missed a goal
+    (the map is still written), 2 on bad input.
+    """
+    from topo_nav.errors import ConfigError
+
+    if world is None:
+        raise ConfigError("map build needs a source of frames: --world FILE")
+    cfg = _config(config, deletion)
+    summary = build_from_world(world, out=out, config=cfg, robot=robot, seed=seed, quiet=quiet)
+    for line in summary_lines(summary):
+        typer.echo(line)
+    if not summary["success"]:
+        raise typer.Exit(1)

@@ -14,7 +14,13 @@ from collections.abc import Callable
 from typing import Any
 
 # section name -> module (in run order)
-SECTIONS: dict[str, str] = {"sim": "topo_nav.bench.sim", "recordings": "topo_nav.bench.recordings"}
+SECTIONS: dict[str, str] = {
+    "sim": "topo_nav.bench.sim",
+    "recordings": "topo_nav.bench.recordings",
+    "atc_dt": "topo_nav.bench.atc_dt",
+    "free_area": "topo_nav.bench.free_area",
+    "visibility": "topo_nav.bench.visibility",
+}
 
 
 def run(

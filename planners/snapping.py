@@ -104,6 +104,10 @@ def snap_start(
     """
     if g.n_nodes == 0:
         raise StartNotOnMap("the map has no traversable nodes yet")
+    if req.z is None:  # fast path: the nearest node, when it has an edge
+        d1, i1 = g.tree().query(req.xy)  # type: ignore[attr-defined]
+        if d1 <= radius and g.indptr[i1 + 1] > g.indptr[i1]:
+            return StartNodes(np.array([i1], np.int64), np.zeros(1), False)
     idx, _ = _candidates(g, req, radius)
     if len(idx):
         connected = idx[(g.indptr[idx + 1] - g.indptr[idx]) > 0]
@@ -146,6 +150,10 @@ def snap_goal(
        component nearest to the goal in xy.
     """
     comps = np.unique(g.component[start.nodes])
+    if req.z is None:  # fast path: the nearest node, when a start reaches it
+        d1, i1 = g.tree().query(req.xy)  # type: ignore[attr-defined]
+        if d1 <= radius and g.component[i1] in comps:
+            return int(i1), False
     idx, _ = _candidates(g, req, radius)
     same = idx[np.isin(g.component[idx], comps)]
     if len(same):

@@ -20,6 +20,8 @@ SECTIONS: dict[str, str] = {
     "atc_dt": "topo_nav.bench.atc_dt",
     "free_area": "topo_nav.bench.free_area",
     "visibility": "topo_nav.bench.visibility",
+    "planner": "topo_nav.bench.planner",
+    "navigator": "topo_nav.bench.navigator",
 }
 
 

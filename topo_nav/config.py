@@ -39,6 +39,16 @@ class Config:
     planner: PlannerParams = field(default_factory=PlannerParams)
     navigator: NavigatorParams = field(default_factory=NavigatorParams)
 
+    def __post_init__(self) -> None:
+        # Cross-section constraint: relearning lowers the GNG-DT insertion radius, so the
+        # lowered radius must be below the one attention inherits (paper 000 §3.4).
+        r_pos = self.attention.r_pos if self.attention.r_pos is not None else self.gng_dt.r_pos
+        if not self.attention.r_pos_att < r_pos:
+            raise FieldError(
+                "attention.r_pos_att",
+                f"must be < r_pos ({r_pos} m), got {self.attention.r_pos_att}",
+            )
+
     def to_dict(self) -> dict[str, Any]:
         out = to_dict(self)
         assert isinstance(out, dict)

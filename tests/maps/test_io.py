@@ -251,3 +251,18 @@ def test_sigkill_during_save_leaves_previous_file_loadable(tmp_path: Path) -> No
     assert leftovers and all(p.name.startswith(".map.topomap.") for p in leftovers)
     m = load(path)
     assert m == lattice_map()
+
+
+def test_atomic_write_gives_normal_permissions(tmp_path: Path) -> None:
+    from topo_nav.maps.atomic import write_text_atomic
+
+    new = tmp_path / "new.txt"
+    write_text_atomic(new, "a")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert new.stat().st_mode & 0o777 == 0o666 & ~umask
+    old = tmp_path / "old.txt"
+    old.write_text("x")
+    old.chmod(0o640)
+    write_text_atomic(old, "y")
+    assert old.read_text() == "y" and old.stat().st_mode & 0o777 == 0o640

@@ -67,7 +67,8 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def text(self) -> str:
-        self._fh.flush()
+        if not self._fh.closed:
+            self._fh.flush()
         return self.log.read_text(errors="replace")
 
     def stop(self, timeout: float = 10.0) -> int:

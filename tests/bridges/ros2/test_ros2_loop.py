@@ -1,0 +1,287 @@
+"""The whole loop over real DDS between processes on loopback:
+``ros2-sim`` process → ``ros2`` node process → this test as the client.
+
+Crawler: the node maps the simulated room, a ``goal_pose`` yields a plan and the robot
+drives toward the goal; Nav2's ``navigate_to_pose`` (feedback, success) and
+``compute_path_to_pose`` (path, error codes) work; ``~/get_plan``, ``~/save_map`` and
+``~/cancel_goal`` work; malformed clouds, NaN poses, unknown frames and NaN goals are
+counted and do not stop the node. DIABLO: the gaze pitch arrives as MotionCtrl
+(pitch-control mode first, then set-points) and the simulated body follows it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="the ros2 extra is not installed")
+
+from geometry_msgs.msg import PoseStamped, Twist
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
+from nav_msgs.srv import GetPlan
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from topo_nav.bridges.ros2 import conversions as C
+from topo_nav.bridges.ros2 import interfaces, qos
+from topo_nav.bridges.ros2.harness import Client, NodeProcess, free_domain, wait_until
+from topo_nav.frame import pose_from_xyyaw
+from topo_nav.maps import TopoMap
+
+pytestmark = pytest.mark.timeout(240)
+IFACES = interfaces.status()
+FRAME = "camera_init"
+
+
+def _json(client: Client, topic: str) -> dict[str, Any]:
+    msg = client.last(topic)
+    return json.loads(msg.data) if msg is not None else {}
+
+
+@contextmanager
+def _loop(tmp_path: Path, world: str, robot: str) -> Iterator[tuple[Client, NodeProcess]]:
+    domain = free_domain()
+    sim = NodeProcess(["ros2-sim", "--world", world], domain=domain, log_dir=tmp_path, name="sim")
+    nav = NodeProcess(
+        [
+            "ros2",
+            "--robot",
+            robot,
+            "--ros-args",
+            "-p",
+            f"map_path:={tmp_path / 'saved.topomap'}",
+            "-p",
+            "markers_period:=0.5",
+            "-p",
+            "status_period:=0.2",
+        ],
+        domain=domain,
+        log_dir=tmp_path,
+        name="nav",
+    )
+    client = Client(domain)
+    try:
+        for name, typ in (("topo_nav/status", String), ("sim/status", String)):
+            client.topic(name, typ, qos.LATCHED)
+        client.topic("plan", PathMsg, qos.LATCHED)
+        client.topic("topo_map/markers", MarkerArray, qos.LATCHED)
+        client.topic("cmd_vel", Twist, qos.COMMAND)
+        wait_until(
+            lambda: _json(client, "topo_nav/status").get("nodes", 0) > 20,
+            90,
+            f"a map from the node\n--- nav\n{nav.text()}\n--- sim\n{sim.text()}",
+        )
+        yield client, nav
+        assert nav.alive(), nav.text()
+    finally:
+        client.close()
+        codes = nav.stop(), sim.stop()
+        print(f"--- nav log\n{nav.text()}\n--- sim log\n{sim.text()}")  # shown on failure
+        assert codes == (0, 0), f"exit codes {codes}\n{nav.text()}"
+
+
+def _goal(x: float, y: float, frame: str = FRAME) -> PoseStamped:
+    return C.pose_stamped_from_matrix(pose_from_xyyaw(x, y, 0.0), frame_id=frame, stamp=0.0)
+
+
+def _sim_xy(client: Client) -> np.ndarray:
+    st = wait_until(lambda: _json(client, "sim/status"), 20, "the simulator's status")
+    return np.asarray(st["pose"][:2])
+
+
+def _send_garbage(client: Client) -> None:
+    cloud_pub = client.node.create_publisher(PointCloud2, "cloud_registered", qos.SENSOR)
+    odom_pub = client.node.create_publisher(Odometry, "Odometry", qos.SENSOR)
+    wait_until(lambda: cloud_pub.get_subscription_count() > 0, 10, "cloud subscriber")
+    good = C.points_to_cloud(np.ones((50, 3), np.float32), frame_id=FRAME, stamp=1.0)
+    truncated = C.points_to_cloud(np.ones((50, 3), np.float32), frame_id=FRAME, stamp=1.0)
+    truncated.data = truncated.data[:-7]
+    step = C.points_to_cloud(np.ones((50, 3), np.float32), frame_id=FRAME, stamp=1.0)
+    step.point_step = 12
+    other = C.points_to_cloud(np.ones((50, 3), np.float32), frame_id="elsewhere", stamp=1.0)
+    nan_odom = C.odometry_from_matrix(np.eye(4), stamp=1.0, frame_id=FRAME, child_frame_id="b")
+    nan_odom.pose.pose.position.x = math.nan
+    del good
+    want = ("bad_cloud", "unknown_frame", "bad_odometry")
+
+    def counted() -> bool:  # best effort: resend until the node has seen each kind
+        for msg in (truncated, step, other):
+            cloud_pub.publish(msg)
+        odom_pub.publish(nan_odom)
+        return all(k in _drops(client) for k in want)
+
+    wait_until(counted, 20, f"drops {want}", poll=0.3)
+
+
+def _drops(client: Client) -> dict[str, int]:
+    return dict(_json(client, "topo_nav/status").get("drops", {}))
+
+
+def test_crawler_loop_goal_plan_motion_actions_services_and_bad_input(tmp_path: Path) -> None:
+    with _loop(tmp_path, "demo", "crawler") as (client, nav):
+        # --- malformed input is counted and dropped, the node keeps serving
+        _send_garbage(client)
+        goal_pub = client.node.create_publisher(PoseStamped, "goal_pose", qos.COMMAND)
+        wait_until(lambda: goal_pub.get_subscription_count() > 0, 10, "goal_pose subscriber")
+        bad_goal = _goal(1.0, 0.0)
+        bad_goal.pose.orientation.w = math.nan
+        goal_pub.publish(bad_goal)
+        goal_pub.publish(_goal(1.0, 0.0, frame="odom"))
+        wait_until(lambda: "bad_goal" in _drops(client), 20, "the NaN goal to be counted")
+        assert _drops(client)["unknown_frame"] >= 2  # the cloud and the goal in odom
+
+        # --- goals are picked on the learned map (saved through ~/save_map) and checked
+        # with ~/get_plan first, so the test does not depend on how far the learner has
+        # seen nor on which nodes it has connected yet
+        here = _sim_xy(client)
+        goal = _plannable_goal(client, tmp_path, here, 1.0, 10.0)
+
+        # --- goal_pose: a plan, and the robot moves toward the goal
+        n_plans = len(client.messages["plan"])
+        goal_pub.publish(_goal(*goal))
+        wait_until(lambda: len(client.messages["plan"]) > n_plans, 30, "a plan for goal_pose")
+        plan = client.last("plan")
+        assert plan.header.frame_id == FRAME and len(plan.poses) >= 2
+        end = C.path_to_matrices(plan)[-1][:2, 3]
+        assert np.linalg.norm(end - goal) < 0.6
+        d0 = np.linalg.norm(here - goal)
+        wait_until(
+            lambda: np.linalg.norm(_sim_xy(client) - goal) < d0 - 0.4,
+            60,
+            f"the robot to approach the goal {goal} from {here}",
+        )
+        res = client.call(Trigger, "topo_nav/cancel_goal", Trigger.Request())
+        if res.success:  # else the goal was reached already: nothing to cancel
+            assert res.message == "goal canceled"
+        wait_until(lambda: client.last("cmd_vel").linear.x == 0.0, 10, "a stop on cmd_vel")
+        again = client.call(Trigger, "topo_nav/cancel_goal", Trigger.Request())
+        assert not again.success and again.message == "no active goal"
+
+        # --- markers
+        markers = wait_until(lambda: client.last("topo_map/markers"), 10, "map markers")
+        nodes = [m for m in markers.markers if m.ns == "topo_nav/nodes"]
+        assert nodes and len(nodes[0].points) > 20
+
+        if IFACES.nav2:
+            here = _sim_xy(client)
+            near = _plannable_goal(client, tmp_path, here, 0.5, 10.0, nearest=True)
+            _nav2_actions(client, here, near)
+        assert nav.alive()
+
+
+def _saved_map(client: Client, tmp_path: Path) -> TopoMap:
+    res = client.call(Trigger, "topo_nav/save_map", Trigger.Request())
+    assert res.success and Path(res.message) == tmp_path / "saved.topomap", res.message
+    m = TopoMap.load(res.message)
+    m.check()
+    assert len(m) > 20
+    return m
+
+
+def _plannable_goal(
+    client: Client, tmp_path: Path, here: np.ndarray, lo: float, hi: float, *, nearest: bool = False
+) -> np.ndarray:
+    """A traversable node lo..hi m from ``here`` to which ``~/get_plan`` finds a path
+    (tried farthest first, or nearest); the plan's frame and end are checked on the way."""
+    for _ in range(20):
+        m = _saved_map(client, tmp_path)
+        pos = m.positions[m.traversable][:, :2]
+        d = np.linalg.norm(pos - here, axis=1)
+        band = np.flatnonzero((d >= lo) & (d <= hi))
+        for i in band[np.argsort(d[band] if nearest else -d[band])][:8]:
+            got = client.call(GetPlan, "topo_nav/get_plan", GetPlan.Request(goal=_goal(*pos[i])))
+            if got.plan.poses:
+                assert got.plan.header.frame_id == FRAME
+                assert np.linalg.norm(C.path_to_matrices(got.plan)[-1][:2, 3] - pos[i]) < 0.6
+                return pos[i]
+        grown = _json(client, "topo_nav/status")["revision"] + 5
+        wait_until(lambda: _json(client, "topo_nav/status")["revision"] >= grown, 20, "map")  # noqa: B023
+    raise AssertionError(f"no plannable goal {lo}..{hi} m from {here} on the learned map")
+
+
+def _nav2_actions(client: Client, here: np.ndarray, near: np.ndarray) -> None:
+    from nav2_msgs.action import ComputePathToPose, NavigateToPose
+    from rclpy.action import ActionClient
+
+    cp = ActionClient(client.node, ComputePathToPose, "compute_path_to_pose")
+    wait_until(lambda: cp.wait_for_server(timeout_sec=0.1), 20, "compute_path_to_pose server")
+    ok = _action(cp, ComputePathToPose.Goal(goal=_goal(*near)))
+    assert ok.status == 4 and ok.result.error_code == 0  # STATUS_SUCCEEDED
+    assert len(ok.result.path.poses) >= 2
+    assert C.stamp_seconds(ok.result.planning_time) < 2.0
+    bad = _action(cp, ComputePathToPose.Goal(goal=_goal(*near), planner_id="nope"))
+    assert bad.status == 6 and bad.result.error_code == ComputePathToPose.Result.INVALID_PLANNER
+
+    nav = ActionClient(client.node, NavigateToPose, "navigate_to_pose")
+    wait_until(lambda: nav.wait_for_server(timeout_sec=0.1), 20, "navigate_to_pose server")
+    # a goal on the map: accepted, feedback while driving, then canceled by the client
+    feedback: list[Any] = []
+    sent = nav.send_goal_async(NavigateToPose.Goal(pose=_goal(*near)), feedback.append)
+    wait_until(sent.done, 10, "goal acceptance")
+    handle = sent.result()
+    assert handle.accepted
+    result = handle.get_result_async()
+    wait_until(lambda: len(feedback) >= 2 or result.done(), 30, "navigate_to_pose feedback")
+    if not result.done():
+        fb = feedback[-1].feedback
+        assert fb.current_pose.header.frame_id == FRAME and fb.distance_remaining > 0.0
+        assert C.stamp_seconds(fb.navigation_time) > 0.0
+        handle.cancel_goal_async()
+        wait_until(result.done, 20, "the canceled result")
+        assert result.result().status == 5, result.result()  # STATUS_CANCELED
+    else:  # reached within one feedback period
+        assert result.result().status == 4, result.result().result.error_msg
+    # a goal far off the map: aborted with Nav2's GOAL_OUTSIDE_MAP code and the reason
+    off = _action(nav, NavigateToPose.Goal(pose=_goal(100.0, 100.0)))
+    assert off.status == 6 and off.result.error_code == 204, off.result
+    assert "off the map" in off.result.error_msg
+    nan_goal = _goal(0.0, 0.0)
+    nan_goal.pose.position.x = math.nan
+    rejected = nav.send_goal_async(NavigateToPose.Goal(pose=nan_goal))
+    wait_until(rejected.done, 10, "the NaN goal to be answered")
+    assert not rejected.result().accepted
+
+
+def _action(client: Any, goal: Any, feedback: Any = None, timeout: float = 30.0) -> Any:
+    sent = client.send_goal_async(goal, feedback_callback=feedback)
+    wait_until(sent.done, 10, "goal acceptance")
+    handle = sent.result()
+    assert handle.accepted
+    fut = handle.get_result_async()
+    wait_until(fut.done, timeout, "the action result")
+    return fut.result()
+
+
+@pytest.mark.skipif(not IFACES.motion, reason=f"topics-only: {IFACES.reason}")
+def test_diablo_gaze_arrives_as_motion_ctrl(tmp_path: Path) -> None:
+    from motion_msgs.msg import MotionCtrl
+
+    with _loop(tmp_path, "attention-tiles", "diablo") as (client, _nav):
+        log = client.topic("diablo/MotionCmd", MotionCtrl, qos.COMMAND)
+        goal_pub = client.node.create_publisher(PoseStamped, "goal_pose", qos.COMMAND)
+        wait_until(lambda: goal_pub.get_subscription_count() > 0, 10, "goal_pose subscriber")
+        goal_pub.publish(_goal(3.0, 0.0))  # along the protrusions
+        wait_until(lambda: any(not m.mode_mark for _, m in log), 60, "a MotionCtrl pitch")
+        first_value = next(i for i, (_, m) in enumerate(log) if not m.mode_mark)
+        # DIABLO's controller needs the pitch-control mode before the set-points; the
+        # first message may have gone out before this subscription matched, so the mode
+        # is checked on the node's side through the sim, which refuses pitch without it
+        assert "pitch_without_mode" not in _json(client, "sim/status").get("drops", {})
+        pitch = log[first_value][1].value.pitch
+        assert math.isfinite(pitch) and abs(pitch) <= math.radians(25)
+
+        def follows() -> bool:
+            commanded = client.last("diablo/MotionCmd").value.pitch
+            return abs(_json(client, "sim/status")["pitch"] - commanded) < 1e-3
+
+        wait_until(follows, 20, "the simulated body to follow the MotionCtrl pitch")

@@ -25,7 +25,14 @@ BUILTIN_PROFILES = ("crawler", "diablo")
 
 @dataclass(frozen=True)
 class Footprint:
-    """Body box of the robot, metres; the base frame is at the centre of its bottom face."""
+    """Body box of the robot; the base frame is at the centre of its bottom face.
+
+    Attributes:
+        length: extent along x (forward), m.
+        width: extent along y, m; the planner keeps half of it (plus a margin) clear of
+            obstacle nodes and ATC-DT's default vigilance is 1.1 × width.
+        height: m; the free-area height band and the simulator's collision test use it.
+    """
 
     length: float  # along x (forward)
     width: float  # along y
@@ -53,6 +60,22 @@ class SensorSpec:
     ``model`` selects the scan pattern in ``topo_nav.sim.lidar``: ``mid360`` (Livox,
     non-repetitive), ``ac1`` (Robosense, solid state) or ``spinning`` (N rings).
     The mount pose is in the base frame (``xyz`` m, ``rpy_deg`` roll/pitch/yaw).
+
+    Attributes:
+        model: scan pattern: ``mid360`` (Livox, non-repetitive), ``ac1`` (Robosense,
+            solid state, repetitive grid) or ``spinning`` (``rings`` rings).
+        xyz: sensor origin in the base frame, m.
+        rpy_deg: sensor orientation in the base frame (roll, pitch, yaw), degrees;
+            positive pitch looks down.
+        hfov_deg: horizontal field of view, degrees (360 for spinning sensors).
+        vfov_min_deg: lowest elevation of the field of view, degrees.
+        vfov_max_deg: highest elevation of the field of view, degrees.
+        points_per_second: rays per second; a frame holds points_per_second / rate_hz.
+        rate_hz: frames per second (the simulator's step rate).
+        min_range: returns nearer than this (m) are dropped (sensor blind zone).
+        max_range: returns farther than this (m) are dropped.
+        noise_sigma: standard deviation of the range noise, m.
+        rings: number of rings of a ``spinning`` sensor.
     """
 
     model: Literal["mid360", "ac1", "spinning"]
@@ -107,7 +130,17 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class PitchSpec:
-    """Body-pitch control (DIABLO). Positive pitch tilts the sensor down (REP-103 about +y)."""
+    """Body-pitch control (DIABLO). Positive pitch tilts the sensor down (REP-103 about +y).
+
+    Attributes:
+        controllable: whether the base obeys ``Command.pitch`` (the gaze is disabled,
+            with one logged notice, when it does not).
+        nominal_deg: pitch during normal driving, degrees (paper 000: 0°).
+        gaze_deg: pitch while gazing at an attention node, degrees (paper 000: 15°).
+        min_deg: lowest pitch the body reaches, degrees.
+        max_deg: highest pitch the body reaches, degrees.
+        max_rate_deg_s: pitch rate limit, degrees per second.
+    """
 
     controllable: bool = False
     nominal_deg: float = 0.0
@@ -132,6 +165,15 @@ class PitchSpec:
 
 @dataclass(frozen=True)
 class SpeedLimits:
+    """Speed and acceleration limits of the base.
+
+    Attributes:
+        max_linear: forward speed limit, m/s.
+        max_angular: yaw-rate limit, rad/s.
+        max_linear_accel: m/s².
+        max_angular_accel: rad/s².
+    """
+
     max_linear: float = 0.5  # m/s
     max_angular: float = 1.0  # rad/s
     max_linear_accel: float = 1.0  # m/s²
@@ -144,7 +186,18 @@ class SpeedLimits:
 
 @dataclass(frozen=True)
 class RobotProfile:
-    """Embodiment of one robot type (see ``docs/PARAMETERS.md``)."""
+    """Embodiment of one robot type.
+
+    Attributes:
+        name: profile name (stored in maps and reports).
+        kinematics: ``differential`` (tracks, crawler) or ``two_wheeled`` (DIABLO).
+        max_slope_deg: steepest traversable slope, degrees (20 for both robots).
+        max_step_height: highest step the base climbs, m (crawler 0.05; DIABLO 0.04, so
+            protrusions of 50 mm and more are obstacles for it).
+        wheel_radius: m; GNG-DT's step criterion derives from it.
+        body_clearance: height of the body's underside above the ground, m.
+        vigilance: ATC-DT vigilance V_thv, m; ``None`` = 1.1 × footprint width.
+    """
 
     name: str
     kinematics: Literal["differential", "two_wheeled"]

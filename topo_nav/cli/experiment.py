@@ -1,0 +1,71 @@
+"""``topo-nav experiment NAME``: the papers' experiments in simulation.
+
+    topo-nav experiment obstacle-removal --runs 10 --seed 0 --json out/or.json
+
+Writes the JSON (per-condition means, variances, values, success, replans, the config
+used, the seed), a PNG of every run's trajectories next to it, and on request every
+final map (``--save-maps DIR``) and a Rerun recording (``--rrd FILE``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from topo_nav.cli import app
+
+
+@app.command()
+def experiment(
+    name: Annotated[str, typer.Argument(help="obstacle-removal, layout-change, ...")],
+    runs: Annotated[int, typer.Option(help="Seeded runs per condition.")] = 10,
+    seed: Annotated[int, typer.Option(help="Base seed (run r uses (seed, r)).")] = 0,
+    world: Annotated[str | None, typer.Option(help="World name or YAML file.")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Result JSON.")] = None,
+    png: Annotated[Path | None, typer.Option(help="Figure (default: next to --json).")] = None,
+    save_maps: Annotated[
+        Path | None, typer.Option(help="Write every final map as DIR/<condition>-<run>.topomap.")
+    ] = None,
+    rrd: Annotated[Path | None, typer.Option(help="Rerun recording of the runs.")] = None,
+    config: Annotated[Path | None, typer.Option(help="topo-nav config YAML.")] = None,
+    conditions: Annotated[
+        str | None, typer.Option(help="Comma-separated subset of the conditions.")
+    ] = None,
+    sensor_pitch: Annotated[
+        float | None,
+        typer.Option(help="Extra sensor pitch (deg, nose down); default: the experiment's."),
+    ] = None,
+) -> None:
+    """Run an experiment and print its summary (JSON on stdout when --json is not given)."""
+    import json
+
+    from topo_nav.experiments import ExperimentOptions, get_experiment
+
+    fn = get_experiment(name)
+    options = ExperimentOptions(
+        runs=runs,
+        seed=seed,
+        world=world,
+        json_out=json_out,
+        png=png,
+        save_maps=save_maps,
+        rrd=rrd,
+        config=config,
+        conditions=tuple(c.strip() for c in conditions.split(",")) if conditions else None,
+        sensor_pitch_deg=sensor_pitch,
+        progress=lambda line: typer.echo(line, err=True),
+    )
+    doc = fn(options)
+    for cond, summary in doc.get("conditions", {}).items():
+        pl = summary.get("path_length", {})
+        mean = pl.get("mean")
+        figure = "n/a" if mean is None else f"{mean:.3f} m (var {pl.get('var', 0.0):.4f})"
+        typer.echo(f"{cond:>10}: {figure}, success {summary.get('success')}/{doc.get('runs')}")
+    for cond, pct in doc.get("reduction_pct", {}).items():
+        typer.echo(f"reduction {cond}: {pct:.2f} %")
+    if json_out is not None:
+        typer.echo(f"wrote {json_out}", err=True)
+    else:
+        typer.echo(json.dumps(doc, indent=2))

@@ -1,0 +1,113 @@
+"""The trajectories figure of the path-length experiments (as paper 001 Figs. 14, 17):
+one panel per condition, every run's return drawn over the world's objects."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from topo_nav.maps.atomic import write_bytes_atomic
+
+
+def _outline(obj: Any) -> NDArray[np.float64]:
+    from topo_nav.sim.primitives import ConvexSolid, CylinderSolid, solid_of
+
+    solid = solid_of(obj)
+    if isinstance(solid, CylinderSolid):
+        a = np.linspace(0.0, 2.0 * math.pi, 33)
+        return np.stack(
+            [solid.cx + solid.radius * np.cos(a), solid.cy + solid.radius * np.sin(a)], 1
+        )
+    assert isinstance(solid, ConvexSolid)
+    return np.asarray(solid.footprint)
+
+
+def _after_events(world: Any) -> list[Any]:
+    """Objects as they stand after every goal-reached event of the world."""
+    from topo_nav.sim.primitives import moved
+
+    objs = {o.id: o for o in world.objects}
+    for ev in world.events:
+        old = objs.get(ev.object_id)
+        if old is None:
+            continue
+        if ev.action == "remove":
+            objs.pop(ev.object_id)
+        else:
+            objs[ev.object_id] = moved(old, ev.to, ev.yaw)
+    return list(objs.values())
+
+
+def plot_trajectories(
+    path: Path, world: Any, results: dict[str, list[Any]], doc: dict[str, Any]
+) -> None:
+    """Write the PNG: per condition, the objects before (dashed) and after the events,
+    the first task's trajectories (light) and the returns (coloured), failures marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon, Rectangle
+
+    conds = list(results)
+    lo, size = world.ground.lower, world.ground.size
+    width = 5.5
+    fig, axes = plt.subplots(
+        1, len(conds), figsize=(width * len(conds), width * size[1] / size[0] + 1.2), squeeze=False
+    )
+    after = _after_events(world)
+    after_ids = {o.id: o for o in after}
+    cmap = plt.get_cmap("viridis")
+    for ax, cond in zip(axes[0], conds, strict=True):
+        ax.add_patch(Rectangle(tuple(lo), size[0], size[1], fc="#f7f5f0", ec="#999", lw=1))
+        for obj in world.objects:
+            changed = after_ids.get(obj.id) != obj
+            ax.add_patch(
+                Polygon(_outline(obj), closed=True, fill=not changed, fc="#8a6d5a", ec="#5a3d2a",
+                        ls="--" if changed else "-", alpha=0.5, lw=1.0)
+            )  # fmt: skip
+        for obj in after:
+            if obj not in world.objects:
+                ax.add_patch(Polygon(_outline(obj), closed=True, fc="#c0392b", alpha=0.4))
+        runs = results[cond]
+        last = len(world.tasks) - 1
+        for r in runs:
+            t = r.trajectory
+            first = t[:, 2] < last
+            ax.plot(t[first, 0], t[first, 1], color="#bbbbbb", lw=0.8)
+            ret = t[:, 2] == last
+            colour = cmap(r.run / max(len(runs) - 1, 1))
+            ax.plot(t[ret, 0], t[ret, 1], color=colour, lw=1.4)
+            if not r.success:
+                ax.plot(t[-1, 0], t[-1, 1], "X", color="red", ms=10, mec="black")
+        sx, sy, _ = world.robot.start
+        ax.plot(sx, sy, "o", ms=8, mfc="white", mec="black")
+        for k, task in enumerate(world.tasks):
+            ax.plot(*task.goal, "*", ms=13, color="#f39c12", mec="black")
+            ax.annotate(
+                f"goal {k}", task.goal, textcoords="offset points", xytext=(5, 5), fontsize=7
+            )
+        summary = doc["conditions"][cond]
+        mean, var = summary["path_length"]["mean"], summary["path_length"]["var"]
+        stats = "no successful run" if mean is None else f"return {mean:.2f} m (var {var:.3f})"
+        red = doc["reduction_pct"].get(cond)
+        extra = f", {red:+.1f} % vs none" if red is not None else ""
+        ax.set_title(
+            f"{cond}: {stats}{extra}\nsuccess {summary['success']}/{len(runs)}", fontsize=9
+        )
+        ax.set_xlim(lo[0] - 0.2, lo[0] + size[0] + 0.2)
+        ax.set_ylim(lo[1] - 0.2, lo[1] + size[1] + 0.2)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+    axes[0][0].set_ylabel("y (m)")
+    fig.suptitle(f"{doc['experiment']} on {doc['world']}: {doc['runs']} runs, seed {doc['seed']}")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    write_bytes_atomic(path, buf.getvalue())

@@ -22,6 +22,7 @@ SECTIONS: dict[str, str] = {
     "visibility": "topo_nav.bench.visibility",
     "planner": "topo_nav.bench.planner",
     "navigator": "topo_nav.bench.navigator",
+    "ros2": "topo_nav.bench.ros2",
 }
 
 

@@ -19,6 +19,7 @@ from topo_nav.errors import ConfigError
 EXPERIMENTS: dict[str, str] = {
     "obstacle-removal": "topo_nav.experiments.path_length:obstacle_removal",
     "layout-change": "topo_nav.experiments.path_length:layout_change",
+    "attention": "topo_nav.experiments.attention:attention",
 }
 
 

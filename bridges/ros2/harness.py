@@ -9,6 +9,7 @@ thread, with message logs and deadline-polled waits (never bare sleeps).
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -26,13 +27,12 @@ LOOPBACK_ENV = {
     "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
 }
 ENTRY = "import sys; from topo_nav.cli import main; sys.exit(main(sys.argv[1:]))"
-_counter = [0]
 
 
 def free_domain() -> int:
-    """A domain id in [1, 100] unlikely to collide with another test run on this host."""
-    _counter[0] += 1
-    return 1 + (os.getpid() * 7 + _counter[0] * 13) % 100
+    """A random domain id in [1, 232] (the range Fast DDS maps to valid ports), so that
+    test runs on one host (two engineers, CI) rarely share a domain."""
+    return random.SystemRandom().randrange(1, 233)
 
 
 def wait_until(pred: Callable[[], Any], timeout: float, what: str, poll: float = 0.05) -> Any:

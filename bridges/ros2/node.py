@@ -302,6 +302,7 @@ class NavNode(Node):
         out["goal"] = None if goal is None else status_name(goal).lower()
         out["drops"] = self.drops.as_dict()
         out["interfaces"] = self.ifaces.as_dict()
+        out["pitch_command"] = self._last_pitch
         out["plan_latency_ms"] = (
             round(self._plan_latency_ms, 2) if math.isfinite(self._plan_latency_ms) else None
         )

@@ -276,12 +276,23 @@ def test_diablo_gaze_arrives_as_motion_ctrl(tmp_path: Path) -> None:
         # DIABLO's controller needs the pitch-control mode before the set-points; the
         # first message may have gone out before this subscription matched, so the mode
         # is checked on the node's side through the sim, which refuses pitch without it
-        assert "pitch_without_mode" not in _json(client, "sim/status").get("drops", {})
+        sim_status = wait_until(lambda: _json(client, "sim/status"), 20, "the sim's status")
+        assert "pitch_without_mode" not in sim_status["drops"]
         pitch = log[first_value][1].value.pitch
         assert math.isfinite(pitch) and abs(pitch) <= math.radians(25)
+        # the set-point is the local layer's gaze command (scale 1: radians)
+        wait_until(
+            lambda: (
+                _json(client, "topo_nav/status").get("pitch_command")
+                == client.last("diablo/MotionCmd").value.pitch
+            ),
+            10,
+            "MotionCtrl to carry the node's gaze pitch command",
+        )
 
         def follows() -> bool:
             commanded = client.last("diablo/MotionCmd").value.pitch
-            return abs(_json(client, "sim/status")["pitch"] - commanded) < 1e-3
+            sim_pitch = _json(client, "sim/status").get("pitch")
+            return sim_pitch is not None and abs(sim_pitch - commanded) < 1e-3
 
         wait_until(follows, 20, "the simulated body to follow the MotionCtrl pitch")

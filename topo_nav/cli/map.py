@@ -179,18 +179,87 @@ def build(
         Path | None, typer.Option("--config", "-c", help="Run configuration (YAML).")
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
+    bag: Annotated[
+        Path | None,
+        typer.Option(help="Recording: rosbag2 directory, .mcap or .db3, or a ROS 1 .bag."),
+    ] = None,
+    pcd_dir: Annotated[
+        Path | None,
+        typer.Option("--pcd-dir", help="Recording: directory of .pcd/.ply/KITTI .bin scans."),
+    ] = None,
+    poses: Annotated[
+        Path | None, typer.Option(help="KITTI (3x4) or TUM poses file for --pcd-dir.")
+    ] = None,
+    cloud_topic: Annotated[str, typer.Option(help="PointCloud2 topic (--bag).")] = (
+        "/cloud_registered"
+    ),
+    odom_topic: Annotated[
+        str, typer.Option(help="Odometry or PoseStamped topic (--bag).")
+    ] = "/Odometry",
+    frame: Annotated[
+        str, typer.Option(help="Frame of the recorded clouds: auto, world or sensor.")
+    ] = "auto",
+    sensor_height: Annotated[
+        str,
+        typer.Option(
+            help="Sensor height above the floor: auto (measured per scan), profile, or metres."
+        ),
+    ] = "auto",
+    match: Annotated[str, typer.Option(help="Pose lookup: interpolate or nearest.")] = (
+        "interpolate"
+    ),
+    max_pose_gap: Annotated[
+        float, typer.Option(help="Largest gap (s) between a scan and the poses it uses.")
+    ] = 0.2,
+    max_frames: Annotated[
+        int | None, typer.Option(help="Stop after this many frames (recordings).")
+    ] = None,
+    max_points: Annotated[
+        int | None, typer.Option(help="Subsample each recorded scan to this many points.")
+    ] = None,
+    rrd: Annotated[
+        Path | None, typer.Option(help="Write a Rerun recording of the build (recordings).")
+    ] = None,
 ) -> None:
     """Learn an ATC-DT global map from a source of frames and write it.
 
     --world drives the simulator through the world's tasks (plain follower through the
-    via points, events applied on arrival). Exit code 1 when the robot missed a goal
+    via points, events applied on arrival). --bag (rosbag2 mcap/sqlite3, ROS 1) and --pcd-dir
+    with --poses (PCD/PLY/KITTI scans, KITTI or TUM poses) learn from a recording
+    (docs/RECORDINGS.md). Exit code 1 when the robot missed a goal
     (the map is still written), 2 on bad input.
     """
     from topo_nav.errors import ConfigError
 
-    if world is None:
-        raise ConfigError("map build needs a source of frames: --world FILE")
+    if sum(s is not None for s in (world, bag, pcd_dir)) != 1:
+        raise ConfigError(
+            "map build needs exactly one source of frames: --world FILE, --bag PATH or "
+            "--pcd-dir DIR --poses FILE"
+        )
     cfg = _config(config, deletion)
+    if world is None:  # a recording (topo_nav.map_tools, docs/RECORDINGS.md)
+        from topo_nav.map_tools import build_from_recording
+
+        build_from_recording(
+            out=out,
+            bag=bag,
+            scan_dir=pcd_dir,
+            poses=poses,
+            cloud_topic=cloud_topic,
+            odom_topic=odom_topic,
+            robot=robot or cfg.robot,
+            frame=frame,
+            sensor_height=sensor_height,
+            match=match,
+            max_pose_gap=max_pose_gap,
+            config=cfg,
+            seed=seed,
+            max_frames=max_frames,
+            max_points=max_points,
+            rrd=rrd,
+            progress=not quiet,
+        )
+        return
     summary = build_from_world(world, out=out, config=cfg, robot=robot, seed=seed, quiet=quiet)
     for line in summary_lines(summary):
         typer.echo(line)

@@ -33,7 +33,17 @@ def _root(
 
 
 # Modules that register commands on ``app`` (one per command or command group).
-COMMAND_MODULES = ("bench", "ros2", "demo", "sim", "zenoh", "map", "plan", "experiment")
+COMMAND_MODULES = (
+    "bench",
+    "ros2",
+    "demo",
+    "sim",
+    "zenoh",
+    "map",
+    "map_inspect",
+    "plan",
+    "experiment",
+)
 
 for _name in COMMAND_MODULES:
     importlib.import_module(f"topo_nav.cli.{_name}")

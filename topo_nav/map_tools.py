@@ -16,6 +16,7 @@ import json
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -113,18 +114,13 @@ def build_from_recording(
     total = len(rec) if max_frames is None else min(len(rec), max_frames)
     with staged_rrd(rrd) as rrd_tmp:
         viz = make_viz(rrd_tmp, "topo-nav-map-build", required=rrd is not None)
-        with (
-            viz,
-            typer.progressbar(
-                length=total, label="map build", file=sys.stderr, show_pos=True, hidden=not progress
-            ) as bar,
-        ):
+        with viz, _Progress(total, enabled=progress) as bar:
             summary = run_build(
                 rec,
                 maker,
                 mapper,
                 viz=viz,
-                on_frame=lambda _i: bar.update(1),
+                on_frame=lambda _i: bar.step(len(mapper.map_)),
                 max_frames=max_frames,
                 max_points=max_points,
                 seed=seed,
@@ -156,6 +152,36 @@ def build_from_recording(
         f"wrote       {out}, {cfg_path}, {json_path}, {png_path}" + (f", {rrd}" if rrd else "")
     )
     return result
+
+
+class _Progress:
+    """A progress bar on a terminal; elsewhere (logs, CI) a line every 2 s at most."""
+
+    def __init__(self, total: int, *, enabled: bool) -> None:
+        self.total = total
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+        self.done = 0
+        self._last = time.monotonic()
+        self._bar: Any = None
+
+    def __enter__(self) -> _Progress:
+        if self.enabled and self.tty:
+            self._bar = typer.progressbar(length=self.total, label="map build", file=sys.stderr)
+            self._bar.__enter__()
+        return self
+
+    def step(self, nodes: int) -> None:
+        self.done += 1
+        if self._bar is not None:
+            self._bar.update(1)
+        elif self.enabled and time.monotonic() - self._last >= 2.0:
+            self._last = time.monotonic()
+            typer.echo(f"map build: frame {self.done}/{self.total}, {nodes} nodes", err=True)
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
 
 
 def side_paths(out: Path) -> tuple[Path, Path, Path]:

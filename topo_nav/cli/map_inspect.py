@@ -42,8 +42,11 @@ def export(
         Path | None, typer.Option("--config", "-c", help="Planner parameters (cost model).")
     ] = None,
 ) -> None:
-    """Export a map: GeoJSON in nav2_route's graph format (the planner's traversable
-    graph and edge costs, one edge per direction), PLY with node attributes, CSV, PNG."""
+    """Export a map as a Nav2 route graph (GeoJSON), PLY, CSV or a PNG top view.
+
+    The GeoJSON is nav2_route's graph format: the planner's traversable graph and edge
+    costs, one edge per direction (docs/MAP_FORMAT.md).
+    """
     from topo_nav.map_tools import map_export
 
     map_export(file, fmt=fmt, out=out, robot=robot, config_path=config)

@@ -26,6 +26,7 @@ def _latency(quick: bool) -> dict[str, Any]:
 
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path as PathMsg
+    from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
 
     from topo_nav.bridges.ros2 import conversions as C
@@ -51,24 +52,37 @@ def _latency(quick: bool) -> dict[str, Any]:
             wait_until(lambda: status().get("nodes", 0) > 20, 120, "the node's first map")
             goal_pub = client.node.create_publisher(PoseStamped, "goal_pose", qos.COMMAND)
             wait_until(lambda: goal_pub.get_subscription_count() > 0, 10, "goal_pose subscriber")
-            skip = len(plans)
-            goal_pub.publish(
-                C.pose_stamped_from_matrix(
-                    pose_from_xyyaw(6.5, 0.0, 0.0), frame_id="camera_init", stamp=0.0
-                )
-            )
+            clouds = client.topic("cloud_registered", PointCloud2, qos.SENSOR)
+            goals = [(7.5, 0.0), (0.0, 2.5), (7.5, -2.5), (0.0, -2.5), (7.5, 2.5)]
+            sent, last_sent = 0, -math.inf
             node_ms: list[float] = []
             deadline = time.monotonic() + duration
             while time.monotonic() < deadline:
                 st = status()
                 if st.get("plan_latency_ms") is not None:
                     node_ms.append(float(st["plan_latency_ms"]))
-                time.sleep(0.2)
+                idle = st.get("goal") in (None, "succeeded", "aborted", "rejected", "canceled")
+                if idle and time.monotonic() - last_sent > 3.0:
+                    # far goals, mostly in unknown space: the sub-goal moves as the map
+                    # grows, so map updates keep causing replans
+                    x, y = goals[sent % len(goals)]
+                    sent += 1
+                    last_sent = time.monotonic()
+                    goal_pub.publish(
+                        C.pose_stamped_from_matrix(
+                            pose_from_xyyaw(x, y, 0.0), frame_id="camera_init", stamp=0.0
+                        )
+                    )
+                time.sleep(0.5)
+            cloud_stamps = {C.stamp_seconds(m.header.stamp) for _, m in clouds}
+            # a plan caused by a cloud's map update carries that cloud's stamp; plans
+            # answering a new goal carry the node's clock and are left out
             samples = [
                 1e3 * (t - C.stamp_seconds(m.header.stamp))
-                for t, m in plans[skip:]
-                if m.header.stamp.sec > 0
+                for t, m in plans
+                if C.stamp_seconds(m.header.stamp) in cloud_stamps
             ]
+            goal_plans = len(plans) - len(samples)
             final = status()
         finally:
             client.close()
@@ -77,7 +91,9 @@ def _latency(quick: bool) -> dict[str, Any]:
     arr = np.asarray(samples)
     node_arr = np.unique(np.asarray(node_ms))
     return {
-        "plans": len(samples),
+        "plans_after_cloud": len(samples),
+        "plans_after_goal": goal_plans,
+        "goals_sent": sent,
         "cloud_to_plan_ms": {
             "median": _r(np.median(arr)) if len(arr) else None,
             "p90": _r(np.percentile(arr, 90)) if len(arr) else None,

@@ -4,7 +4,7 @@ out, scored against the floor and wall planes fitted to the recording's own poin
 The map is built through the public path: ``open_recording`` → ``FrameMaker`` →
 ``GlobalMapper.process`` (``run_build``), with every point of every scan (no
 subsampling). Figures measured on this machine (seed 0): floor nodes 98.0 %
-traversable, wall nodes 96.6 % not traversable; the bounds below leave room for float
+traversable, wall nodes 96.7 % not traversable; the bounds below leave room for float
 differences between machines, not for a different algorithm.
 """
 

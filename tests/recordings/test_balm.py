@@ -10,6 +10,9 @@ differences between machines, not for a different algorithm.
 
 from __future__ import annotations
 
+import io
+import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -63,8 +66,61 @@ def test_balm_hall_floor_traversable_walls_not(balm: Path) -> None:
         f"{wall_nodes.sum()} non-traversable {wall_share:.3f}; "
         f"{summary.frames_per_s:.2f} frames/s, {summary.points_per_s:,.0f} points/s"
     )
+    _report(m.positions, trav, floor_nodes, wall_nodes, summary.as_dict(), floor_share, wall_share)
     assert floor_share >= 0.95
     assert wall_share >= 0.92
+
+
+def _report(
+    pos: np.ndarray,
+    trav: np.ndarray,
+    floor: np.ndarray,
+    wall: np.ndarray,
+    summary: dict[str, object],
+    floor_share: float,
+    wall_share: float,
+) -> None:
+    """With TOPO_NAV_REPORT_DIR set, write balm_scores.json and balm_scores.png there
+    (top view: floor nodes green when traversable, red when not; wall nodes blue when
+    not traversable, orange when they are; other nodes grey)."""
+    out = os.environ.get("TOPO_NAV_REPORT_DIR")
+    if not out:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from topo_nav.maps.atomic import write_bytes_atomic, write_text_atomic
+
+    d = Path(out)
+    scores = {
+        "floor_nodes": int(floor.sum()),
+        "floor_traversable_share": floor_share,
+        "wall_nodes": int(wall.sum()),
+        "wall_non_traversable_share": wall_share,
+        "build": summary,
+    }
+    write_text_atomic(d / "balm_scores.json", json.dumps(scores, indent=2) + "\n")
+    fig, ax = plt.subplots(figsize=(7, 9), dpi=110)
+    other = ~floor & ~wall
+    ax.scatter(pos[other, 0], pos[other, 1], s=1, c="#cccccc", linewidths=0)
+    for mask, color in (
+        (floor & trav, "#27ae60"),
+        (floor & ~trav, "#e74c3c"),
+        (wall & ~trav, "#2d6cdf"),
+        (wall & trav, "#ff8c00"),
+    ):
+        ax.scatter(pos[mask, 0], pos[mask, 1], s=3, c=color, linewidths=0)
+    ax.set_aspect("equal")
+    ax.set_title(
+        f"BALM hall: floor {100 * floor_share:.1f} % traversable, "
+        f"walls {100 * wall_share:.1f} % not"
+    )
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    write_bytes_atomic(d / "balm_scores.png", buf.getvalue())
 
 
 def test_balm_map_exports_a_valid_nav2_route_graph(balm: Path, tmp_path: Path) -> None:

@@ -31,6 +31,7 @@ from topo_nav.deletion import DeletionResult, make_deleters
 from topo_nav.frame import Frame
 from topo_nav.learning.atc_dt import ATCDT
 from topo_nav.maps import TopoMap
+from topo_nav.maps.state import ALIVE
 from topo_nav.robots import RobotProfile
 from topo_nav.sanitize import FrameSanitizer
 
@@ -166,7 +167,6 @@ class GlobalMapper:
             if clean is None:
                 return None
             m = self.map_
-            rev_before = m.revision
             t1 = time.perf_counter()
             self.atc.partial_fit(clean)
             t2 = time.perf_counter()
@@ -183,19 +183,26 @@ class GlobalMapper:
                 neighbours.append(result.neighbour_slots)
                 if result.polygon is not None:
                     polygon = result.polygon
+            refreshed = [self.atc.touched_, self.atc.refreshed_]
             if neighbours:
-                self.atc.refresh(np.unique(np.concatenate(neighbours)))
+                nbrs = np.unique(np.concatenate(neighbours))
+                refreshed += [nbrs, self.atc.refresh(nbrs)]
             t3 = time.perf_counter()
-            changed, gone = m.changes_since(rev_before)
-            added = m.state.ids[self.atc.added_]
-            added = added[added >= 0]  # a node born and deleted in the same frame
+            # every slot this frame changed is in ``refreshed`` (O(touched), no map scan)
+            st = m.state
+            cand = np.unique(np.concatenate(refreshed))
+            cand = cand[((st.flags[cand] & ALIVE) != 0) & (st.rev[cand] == m.revision)]
+            added = st.ids[self.atc.added_]
+            added = np.sort(added[added >= 0])  # a node born and deleted in the same frame
+            gone = np.concatenate(deleted) if deleted else np.zeros(0, np.int64)
+            gone = np.sort(gone[gone < self.atc.first_new_id_])  # not born this frame
             update = MapUpdate(
                 revision=m.revision,
                 stamp=float(clean.stamp),
                 n_nodes=len(m),
-                added=np.sort(added.astype(np.int64)),
-                deleted=np.sort(gone),
-                changed=np.setdiff1d(changed, added),
+                added=added.astype(np.int64),
+                deleted=gone.astype(np.int64),
+                changed=np.setdiff1d(st.ids[cand], added),
                 free_area=polygon,
                 timings_ms={},
             )

@@ -142,3 +142,24 @@ def test_frame_without_robot_pose_heading_still_maps() -> None:
     f = replace(f, pose=pose_from_xyyaw(1.0, 0.0, 2.5))
     up = g.process(f)
     assert up is not None and up.free_area is not None and up.free_area.shape[1] == 2
+
+
+def test_update_sets_are_exactly_what_changed() -> None:
+    from tests.deletion.scenes import crate, scan, wall
+
+    g = _mapper(mode="both", samples=2000)
+    for k in range(16):
+        # the crate is there for 6 frames, then gone: its nodes get deleted
+        objects = [crate(4.0), wall(9.0)] if k < 6 else [wall(9.0)]
+        f = scan(objects, x=0.1 * k, n_rays=30_000, seed=k, stamp=0.1 * k)
+        before = g.map_.revision
+        up = g.process(f)
+        assert up is not None and up.revision == before + 1
+        changed, gone = g.map_.changes_since(before)
+        assert set(up.added.tolist()) | set(up.changed.tolist()) == set(changed.tolist())
+        born = set(gone.tolist()) - set(up.deleted.tolist())
+        assert all(i >= g.atc.first_new_id_ for i in born)  # only nodes born this frame
+        assert set(up.deleted.tolist()) <= set(gone.tolist())
+        assert not set(up.deleted.tolist()) & set(g.map_.ids.tolist())
+    assert sum(g.stats["deleted"].values()) > 0  # the run did delete nodes
+    g.map_.check()

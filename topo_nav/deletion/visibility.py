@@ -6,11 +6,12 @@ each bin keeps its nearest return. For every live node within ``evidence_range``
 direction falls inside the field of view, the 3×3 bins around its direction decide:
 
 * **hit**: a return of those bins lies within ``hit_radius`` of the node;
-* **miss**: no hit, at least one bin has a return, and *every* return of those bins is
-  (a) farther than the node by ``miss_margin`` along the ray and (b) behind the node's
-  tangent plane by ``plane_margin`` as seen from the sensor. (b) is what keeps floor and
-  wall nodes seen at grazing angles: the rays that pass over them land *on* their
-  plane, not behind it;
+* **miss**: no hit, every return of those bins lies at least ``miss_margin`` beyond
+  the node along its ray (nothing in front of it or on it), and the ray of at least one
+  of them crossed the node's tangent plane within ``cross_radius`` of the node and
+  went on for ``miss_margin`` or more: it went through the surface patch the node
+  stands for. A ray grazing a floor or a wall crosses that plane where it lands, so
+  such nodes never collect misses; a poor normal only makes the crossing rarer;
 * otherwise (occluded: a nearer return; out of view; no return): no evidence.
 
 Log-odds start at 0 for a new node, move by ``log_odds_hit`` / ``log_odds_miss`` and
@@ -93,6 +94,36 @@ def build_range_image(
                 bin_point[b, a] = points[i, a]
 
 
+@nb.njit(cache=True, inline="always")
+def _passes_through(
+    ret: NDArray[np.float64],
+    ret_range: float,
+    origin: NDArray[np.float64],
+    h: NDArray[np.float64],
+    n0: float,
+    n1: float,
+    n2: float,
+    plane: float,
+    cr2: float,
+    miss_margin: float,
+) -> bool:
+    """Did the ray origin → ``ret`` cross the plane (n, through h) within sqrt(cr2) of h
+    and return at least ``miss_margin`` beyond the crossing?"""
+    ux = (ret[0] - origin[0]) / ret_range
+    uy = (ret[1] - origin[1]) / ret_range
+    uz = (ret[2] - origin[2]) / ret_range
+    denom = n0 * ux + n1 * uy + n2 * uz
+    if abs(denom) < 1e-6:
+        return False
+    t = plane / denom
+    if t <= 0.0 or ret_range < t + miss_margin:
+        return False
+    cx = origin[0] + t * ux - h[0]
+    cy = origin[1] + t * uy - h[1]
+    cz = origin[2] + t * uz - h[2]
+    return cx * cx + cy * cy + cz * cz <= cr2
+
+
 @nb.njit(cache=True)
 def node_evidence(
     st: S.MapState,
@@ -110,12 +141,13 @@ def node_evidence(
     bin_point: NDArray[np.float64],
     hit_radius: float,
     miss_margin: float,
-    plane_margin: float,
+    cross_radius: float,
 ) -> NDArray[np.int8]:
     """(len(slots),) NONE / HIT / MISS for each slot (see the module doc)."""
     out = np.zeros(slots.shape[0], np.int8)
     d = np.empty(3)
     hr2 = hit_radius * hit_radius
+    cr2 = cross_radius * cross_radius
     for i in range(slots.shape[0]):
         s = slots[i]
         for a in range(3):
@@ -123,12 +155,12 @@ def node_evidence(
         ia, ie, r = _direction_bin(d, rot, az_bins, el_bins, el_min, el_max)
         if ie < 0 or r < min_range:
             continue
-        # which side of the node's tangent plane the sensor is on
-        side = -(st.nor[s, 0] * d[0] + st.nor[s, 1] * d[1] + st.nor[s, 2] * d[2])
-        sign = 1.0 if side >= 0.0 else -1.0
+        # n·(h − o): the tangent plane's offset as seen from the sensor
+        n0, n1, n2 = st.nor[s, 0], st.nor[s, 1], st.nor[s, 2]
+        plane = n0 * d[0] + n1 * d[1] + n2 * d[2]
         hit = False
-        seen = False
-        all_behind = True
+        all_beyond = True  # no return of the 3×3 bins is near or in front of the node
+        crossed = False  # some ray went through the node's surface patch
         for de in range(-1, 2):
             e = ie + de
             if e < 0 or e >= el_bins:
@@ -137,18 +169,29 @@ def node_evidence(
                 b = e * az_bins + (ia + da) % az_bins
                 if bin_frame[b] != frame_no:
                     continue
-                seen = True
                 ex = bin_point[b, 0] - st.pos[s, 0]
                 ey = bin_point[b, 1] - st.pos[s, 1]
                 ez = bin_point[b, 2] - st.pos[s, 2]
                 if ex * ex + ey * ey + ez * ez <= hr2:
                     hit = True
-                behind = sign * (st.nor[s, 0] * ex + st.nor[s, 1] * ey + st.nor[s, 2] * ez)
-                if bin_range[b] <= r + miss_margin or behind > -plane_margin:
-                    all_behind = False
+                if bin_range[b] <= r + miss_margin:
+                    all_beyond = False
+                elif not crossed:
+                    crossed = _passes_through(
+                        bin_point[b],
+                        bin_range[b],
+                        origin,
+                        st.pos[s],
+                        n0,
+                        n1,
+                        n2,
+                        plane,
+                        cr2,
+                        miss_margin,
+                    )
         if hit:
             out[i] = HIT
-        elif seen and all_behind:
+        elif all_beyond and crossed:
             out[i] = MISS
     return out
 
@@ -252,7 +295,7 @@ class VisibilityDeleter:
             self._bin_point,
             p.hit_radius,
             p.miss_margin,
-            p.plane_margin,
+            p.cross_radius,
         )
         return slots, ev
 

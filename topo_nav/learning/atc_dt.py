@@ -51,6 +51,8 @@ class ATCDT:
         n_samples_seen_, n_frames_seen_: totals.
         touched_: (T,) int64 slots the last ``partial_fit`` moved, added or re-wired.
         added_: (A,) int64 slots it added.
+        first_new_id_: the first id the last fit could hand out (ids at or above it
+            were created by that fit).
         refreshed_: (R,) int64 slots whose geometry it recomputed (2-ring of ``touched_``).
         timings_ms_: {"learn": ..., "geometry": ...} of the last fit.
     """
@@ -93,6 +95,7 @@ class ATCDT:
         self.added_: NDArray[np.int64] = np.zeros(0, np.int64)
         self.refreshed_: NDArray[np.int64] = np.zeros(0, np.int64)
         self.timings_ms_: dict[str, float] = {}
+        self.first_new_id_ = self.map_.next_id
 
     # ------------------------------------------------------------------ derived constants
     @property
@@ -144,6 +147,7 @@ class ATCDT:
         m.bump_revision()
         m.reserve(len(idx))
         first_new_id = m.next_id
+        self.first_new_id_ = first_new_id
         if len(self._mark) < m.capacity:
             grown = np.full(m.capacity, -1, np.int64)
             grown[: len(self._mark)] = self._mark

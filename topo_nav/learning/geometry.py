@@ -9,7 +9,10 @@ rest of the map alone, so a learner refreshes only what one frame changed:
     update_topology_edges(st, r1, cos_nor, max_step)
     update_contour(st, with_neighbours(st, r1), gap)  # contour depends on the ring's tra edges
 
-``refresh_geometry`` does exactly that. Definitions (see ``docs/algorithms/atc_dt.md``):
+``refresh_geometry`` does exactly that. Every kernel stamps a slot whose normal, flags
+or edge bits it changes with the current map revision (``st.rev``), so
+``TopoMap.changes_since`` sees geometry changes too.
+Definitions (see ``docs/algorithms/atc_dt.md``):
 
 * normal: smallest-eigenvalue eigenvector of the covariance of the node and its ``pos``
   neighbours (PCA), oriented to +z, unit length. With fewer than two neighbours, or
@@ -110,14 +113,18 @@ def _pca_normal(st: S.MapState, s: int, out: NDArray[np.float64]) -> None:
 
 @nb.njit(cache=True)
 def update_normals(st: S.MapState, slots: NDArray[np.int64]) -> None:
-    """PCA normal of every live slot in ``slots`` (in place in ``st.nor``)."""
+    """PCA normal of every live slot in ``slots`` (in place in ``st.nor``); a slot whose
+    normal changes is stamped with the current map revision."""
     out = np.empty(3)
+    rev = st.ctr[S.C_REV]
     for i in range(slots.shape[0]):
         s = slots[i]
         if (st.flags[s] & S.ALIVE) == 0:
             continue
         _pca_normal(st, s, out)
-        st.nor[s] = out
+        if out[0] != st.nor[s, 0] or out[1] != st.nor[s, 1] or out[2] != st.nor[s, 2]:
+            st.nor[s] = out
+            st.rev[s] = rev
 
 
 @nb.njit(cache=True)
@@ -125,14 +132,18 @@ def classify_traversable(st: S.MapState, slots: NDArray[np.int64], max_slope_rad
     """Set TRAVERSABLE on the live ``slots`` whose slope acos(n·z) <= ``max_slope_rad``."""
     cos_max = np.cos(max_slope_rad)
     clear = np.uint8(~S.TRAVERSABLE & 0xFF)
+    rev = st.ctr[S.C_REV]
     for i in range(slots.shape[0]):
         s = slots[i]
         if (st.flags[s] & S.ALIVE) == 0:
             continue
+        old = st.flags[s]
         if abs(st.nor[s, 2]) >= cos_max:
             st.flags[s] |= S.TRAVERSABLE
         else:
             st.flags[s] &= clear
+        if st.flags[s] != old:
+            st.rev[s] = rev
 
 
 @nb.njit(cache=True, inline="always")
@@ -220,14 +231,18 @@ def max_angular_gap(st: S.MapState, s: int, bit: int) -> float:
 def update_contour(st: S.MapState, slots: NDArray[np.int64], gap_rad: float) -> None:
     """CONTOUR flag: traversable and ``max_angular_gap`` over ``tra`` edges >= ``gap_rad``."""
     clear = np.uint8(~S.CONTOUR & 0xFF)
+    rev = st.ctr[S.C_REV]
     for i in range(slots.shape[0]):
         s = slots[i]
         if (st.flags[s] & S.ALIVE) == 0:
             continue
+        old = st.flags[s]
         if (st.flags[s] & S.TRAVERSABLE) != 0 and max_angular_gap(st, s, int(S.TRA)) >= gap_rad:
             st.flags[s] |= S.CONTOUR
         else:
             st.flags[s] &= clear
+        if st.flags[s] != old:
+            st.rev[s] = rev
 
 
 @nb.njit(cache=True)

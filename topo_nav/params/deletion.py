@@ -39,18 +39,21 @@ class DeletionParams:
             (default 20 m: bins grow with range).
         hit_radius: a return within this distance (m) of a node is a hit (0.25 m).
         miss_margin: a return counts as passing a node when it is at least this much
-            (m) farther along the ray than the node (0.5 m, about V_thv: returns from
-            the structure a node belongs to, e.g. the wall behind a wall-base node,
-            never count against it; 0.3 m over-deleted such nodes).
-        plane_margin: ... and lies at least this far (m) behind the node's tangent
-            plane as seen from the sensor (0.1 m), so rays grazing a floor or wall
-            never count against it.
+            (m) farther along the ray than the node, and than where the ray crosses
+            the node's plane (0.5 m, about V_thv: returns from the structure a node
+            belongs to, e.g. the wall behind a wall-base node, never count against it;
+            0.3 m over-deleted such nodes).
+        cross_radius: ... and its ray crosses the node's tangent plane within this
+            distance (m) of the node (0.25 m, half of V_thv: the patch a node stands
+            for), so rays grazing a floor or wall never count against it.
         log_odds_hit, log_odds_miss: log-odds increments per hit (+0.85) and per
-            miss (−0.4) (OctoMap's defaults).
-        log_odds_min, log_odds_max: clamping bounds (−2.0, 3.5): a node that was
-            seen many times needs (max − delete_below)/|miss| frames of misses.
+            miss (−0.4) (OctoMap's defaults, p = 0.7 and 0.4).
+        log_odds_min, log_odds_max: clamping bounds (−2.0, 2.0): a node that was
+            seen many times needs (max − delete_below)/|miss| frames of misses: 8.
+            (OctoMap clamps at 3.5: 12 misses, too slow for a stale node seen only
+            now and then: 15 % instead of 5 % stale on layout-change.)
         delete_below: a node whose log-odds fall below this is deleted (−1.0: three
-            misses in a row for a node that was never hit, twelve for one at the
+            misses in a row for a node that was never hit, eight for one at the
             upper clamp).
     """
 
@@ -66,11 +69,11 @@ class DeletionParams:
     evidence_range: float = 20.0
     miss_margin: float = 0.5
     hit_radius: float = 0.25
-    plane_margin: float = 0.1
+    cross_radius: float = 0.25
     log_odds_hit: float = 0.85
     log_odds_miss: float = -0.4
     log_odds_min: float = -2.0
-    log_odds_max: float = 3.5
+    log_odds_max: float = 2.0
     delete_below: float = -1.0
 
     def __post_init__(self) -> None:
@@ -84,7 +87,7 @@ class DeletionParams:
         check(self.evidence_range > 0.0, "evidence_range", "must be > 0")
         check(self.miss_margin > 0.0, "miss_margin", "must be > 0")
         check(self.hit_radius > 0.0, "hit_radius", "must be > 0")
-        check(self.plane_margin >= 0.0, "plane_margin", "must be >= 0")
+        check(self.cross_radius > 0.0, "cross_radius", "must be > 0")
         check(self.log_odds_hit > 0.0, "log_odds_hit", "must be > 0")
         check(self.log_odds_miss < 0.0, "log_odds_miss", "must be < 0")
         check(

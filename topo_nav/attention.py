@@ -9,10 +9,13 @@ bucketed in xy once (``XYGrid``), so the cost is O(points near the nodes), not O
 
 ``AttentionParams.explained_by_map`` (default on, beyond the paper) drops from D_i the
 points the map already models — whose nearest node (hash-grid search) is not
-traversable, or is traversable with the point within th_dev of its plane. With it
+traversable, or is traversable with the point within ``explain_tolerance · th_dev`` of
+its plane. With it
 off, Eq. 5 is applied to the letter.
 
-Only nodes the frame observes (|S_i| > 0) are re-evaluated; the others keep their flag,
+Only traversable nodes with at least ``min_neighbours`` ``pos`` neighbours (a plane
+fitted to a real ring) that the frame observes (|S_i| > 0) are re-evaluated; the
+others keep their flag,
 so an attention node stays one while the robot closes in on it below the sensor's
 field of view — which is when the gaze needs it. A node that is not traversable is
 never an attention node (Eq. 6 is defined on traversable nodes).
@@ -37,22 +40,29 @@ class AttentionResult:
     """One evaluation.
 
     Attributes:
-        slots: (Q,) map slots evaluated (traversable nodes the frame observes).
+        slots: (Q,) map slots evaluated (traversable nodes with a well-determined plane
+            that the frame observes).
         n_subset: (Q,) |S_i| per evaluated node.
         n_deviating: (Q,) |D_i| per evaluated node.
         attention: (A,) slots flagged ATTENTION after the update (whole map).
+        deficient: (K, 3) the information-deficient points (metres): points of an
+            attention node's S_i that deviate from its plane and that the map does not
+            model (whatever ``explained_by_map`` says about the flag). The next frame's
+            relearning centres on them, so it never spends samples on a wall or on an
+            obstacle already resolved.
     """
 
     slots: NDArray[np.int64]
     n_subset: NDArray[np.int64]
     n_deviating: NDArray[np.int64]
     attention: NDArray[np.int64]
+    deficient: NDArray[np.float64]
 
 
 @nb.njit(cache=True)
-def _explained(st: S.MapState, x: float, y: float, z: float, th_dev: float) -> bool:
+def _explained(st: S.MapState, x: float, y: float, z: float, tol: float) -> bool:
     """The map models point x: its nearest node is not traversable, or x lies within
-    ``th_dev`` of that node's plane."""
+    ``tol`` of that node's plane."""
     s1, _, _, _ = S.nearest2(st, x, y, z, np.inf, -1)
     if s1 < 0:
         return False
@@ -63,7 +73,7 @@ def _explained(st: S.MapState, x: float, y: float, z: float, th_dev: float) -> b
         + st.nor[s1, 1] * (y - st.pos[s1, 1])
         + st.nor[s1, 2] * (z - st.pos[s1, 2])
     )
-    return abs(d) <= th_dev
+    return abs(d) <= tol
 
 
 @nb.njit(cache=True)
@@ -79,8 +89,13 @@ def _counts(
     r: float,
     th_dev: float,
     explain: bool,
+    tol: float,
+    unexplained: NDArray[np.bool_],
+    mark: bool,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """|S_i| and |D_i| for the nodes ``slots`` against the bucketed points."""
+    """|S_i| and |D_i| for the nodes ``slots`` against the bucketed points (``explain``:
+    D_i leaves out what the map models). With ``mark``, every deviating point the map
+    does not model is set in ``unexplained`` (P,), whatever ``explain`` says."""
     q = slots.shape[0]
     n_in = np.zeros(q, np.int64)
     n_dev = np.zeros(q, np.int64)
@@ -107,27 +122,38 @@ def _counts(
                 d = st.nor[i, 0] * dx + st.nor[i, 1] * dy + st.nor[i, 2] * (pts[p, 2] - hz)
                 if abs(d) <= th_dev:  # Eq. 4-5
                     continue
-                if explain:
+                if explain or mark:
                     if known[p] < 0:
-                        known[p] = (
-                            1 if _explained(st, pts[p, 0], pts[p, 1], pts[p, 2], th_dev) else 0
-                        )
-                    if known[p] == 1:
+                        modelled = _explained(st, pts[p, 0], pts[p, 1], pts[p, 2], tol)
+                        known[p] = 1 if modelled else 0
+                    if mark and known[p] == 0:
+                        unexplained[p] = True
+                    if explain and known[p] == 1:
                         continue
                 n_dev[t] += 1
     return n_in, n_dev
 
 
 def attention_counts(
-    m: TopoMap, grid: XYGrid, slots: NDArray[np.int64], params: AttentionParams, r_pos: float
+    m: TopoMap,
+    grid: XYGrid,
+    slots: NDArray[np.int64],
+    params: AttentionParams,
+    r_pos: float,
+    unexplained: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """|S_i| and |D_i| (Eq. 3–5) of the map ``slots`` against the points in ``grid``;
-    ``r_pos`` is used when ``params.r_pos`` is None."""
+    ``r_pos`` is used when ``params.r_pos`` is None. ``unexplained`` (P,), if given,
+    gets every point of some S_i that deviates and that the map does not model
+    (``grid.points`` order)."""
     r = params.r_pos if params.r_pos is not None else r_pos
     sl = np.ascontiguousarray(slots, dtype=np.int64)
+    mark = unexplained is not None
+    out = np.zeros(len(grid), np.bool_) if unexplained is None else unexplained
     return _counts(
         m.state, sl, grid.points, grid.start, grid.origin, grid.cell, grid.shape[0],
         grid.shape[1], float(r), float(params.th_dev), bool(params.explained_by_map),
+        float(params.explain_tolerance * params.th_dev), out, mark,
     )  # fmt: skip
 
 
@@ -140,21 +166,27 @@ def update_attention(
     live = m.live_slots()
     empty = np.zeros(0, np.int64)
     if len(live) == 0:
-        return AttentionResult(empty, empty, empty, empty)
+        return AttentionResult(empty, empty, empty, empty, np.zeros((0, 3)))
     clear = np.uint8(~S.ATTENTION & 0xFF)
     trav = (st.flags[live] & S.TRAVERSABLE) != 0
     before = (st.flags[live] & S.ATTENTION) != 0
     st.flags[live[~trav]] &= clear
-    cand = live[trav]
+    ring = ((st.nbr[live] >= 0) & ((st.emask[live] & S.POS) != 0)).sum(axis=1)
+    cand = live[trav & (ring >= params.min_neighbours)]
     n_in, n_dev = attention_counts(m, grid, cand, params, r_pos)
     seen = n_in > 0
     slots, n_in, n_dev = cand[seen], n_in[seen], n_dev[seen]
     flag = n_dev >= params.th_num  # Eq. 6
+    deficient = np.zeros(len(grid), np.bool_)
+    if flag.any():  # second pass, over the attention nodes only: what they cannot model
+        attention_counts(m, grid, slots[flag], params, r_pos, deficient)
     st.flags[slots[flag]] |= S.ATTENTION
     st.flags[slots[~flag]] &= clear
     after = (st.flags[live] & S.ATTENTION) != 0
     st.rev[live[before != after]] = m.revision
-    return AttentionResult(slots, n_in, n_dev, live[after].astype(np.int64))
+    return AttentionResult(
+        slots, n_in, n_dev, live[after].astype(np.int64), grid.points[deficient].copy()
+    )
 
 
 def attention_positions(m: TopoMap) -> NDArray[np.float64]:

@@ -51,6 +51,8 @@ class GridBaseline:
 
     Attributes:
         state: (nx, ny) int8 latest state per cell (UNKNOWN, FREE, OBSTACLE).
+        frame_state: (nx, ny) int8 the last frame's classification alone (UNKNOWN where
+            it saw nothing).
         history: one ``GridFrame`` per frame.
     """
 
@@ -78,7 +80,7 @@ class GridBaseline:
         self.max_height = float(max_height)
         self.shape = tuple(int(v) for v in np.ceil((self.upper - self.lower) / self.cell))
         self.state = np.full(self.shape, UNKNOWN, np.int8)
-        self._prev = np.full(self.shape, UNKNOWN, np.int8)
+        self.frame_state = np.full(self.shape, UNKNOWN, np.int8)
         self.history: list[GridFrame] = []
 
     def cell_centres(self, cells: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -122,15 +124,15 @@ class GridBaseline:
             view = now.reshape(-1)
             view[seen] = np.where(top[seen] >= self.obstacle_height, OBSTACLE, FREE)
         observed = now != UNKNOWN
-        both = observed & (self._prev != UNKNOWN)
+        both = observed & (self.frame_state != UNKNOWN)
         rec = GridFrame(
             observed=int(observed.sum()),
             obstacles=int((now == OBSTACLE).sum()),
             compared=int(both.sum()),
-            changed=int((both & (now != self._prev)).sum()),
+            changed=int((both & (now != self.frame_state)).sum()),
         )
         self.state[observed] = now[observed]
-        self._prev = now
+        self.frame_state = now
         self.history.append(rec)
         return rec
 

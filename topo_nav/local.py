@@ -1,7 +1,8 @@
 """``LocalMapper``: the local layer behind the navigator and the bridges (paper 000).
 
-Per frame: sanitize → GNG-DT (with attention relearning around the attention nodes of
-the previous frame) → attention nodes by planar deviation (Eq. 1–6) → pitch gaze::
+Per frame: sanitize → GNG-DT (relearning around the information-deficient points the
+previous frame's attention nodes had) → attention nodes by planar deviation (Eq. 1–6)
+→ pitch gaze::
 
     local = LocalMapper(robot=load_profile("diablo"), config=cfg, seed=0)
     update = local.process(frame)          # LocalUpdate, or None for a refused frame
@@ -109,8 +110,9 @@ class LocalMapper:
         backwards, no usable point — counted in ``learner.sanitizer.report``)."""
         before = self.learner.n_frames_
         m = self.map_
-        att_before = attention_positions(m) if self.attention_enabled else None
-        self.learner.partial_fit(frame, attention_points=att_before)
+        # relearn around the information-deficient points the last frame found
+        centres = self.last_attention.deficient if self.last_attention is not None else None
+        self.learner.partial_fit(frame, attention_points=centres)
         if self.learner.n_frames_ == before:
             return None
         self._base_z = float(frame.pose[2, 3])

@@ -14,8 +14,10 @@ body-clearance traversability, ``nor``/``tra`` edge bits (``geometry`` +
 ``gng_embodiment``) over the nodes that learned and their neighbours.
 
 ``attention_points`` (A, 3) switch on attention relearning (§3.4): a share of the
-samples is drawn from points near them and those points get the lowered insertion
-radius r_pos_att. The ATTENTION flag itself is set by ``topo_nav.attention``.
+samples is drawn from the frame's points within ``relearn_radius`` of them, and those
+points get the lowered insertion radius r_pos_att. ``LocalMapper`` passes the
+information-deficient points of the previous frame's attention nodes; the ATTENTION
+flag itself is set by ``topo_nav.attention``.
 """
 
 from __future__ import annotations
@@ -198,10 +200,13 @@ class GNGDT:
             m.reserve(2 * (len(fs.idx) - done) + 2 * m.max_degree + 8)
             self._sync_capacity()
             st = m.state
+            start = done
             done = L.learn_samples(
                 st, self._err, self._util, self._active, pts, fs.idx, fs.rad2, done,
                 self._hp, self._lc, self._g, fs.stamp, robot,
             )  # fmt: skip
+            if done == start:  # reserve() always makes room for one sample
+                raise RuntimeError("GNG-DT made no progress after reserving map capacity")
         self._refresh_geometry()
         if m.revision > _TOMBSTONE_REVISIONS:
             m.forget_tombstones(m.revision - _TOMBSTONE_REVISIONS)

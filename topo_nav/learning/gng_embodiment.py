@@ -4,12 +4,15 @@ The shared geometry pass (``topo_nav.learning.geometry``) marks a node traversab
 its slope is within the robot's limit. A small protrusion can have a flat top, so slope
 alone misses it; two more terms come from the robot profile:
 
-* **wheel step** — a node higher than a ``pos`` neighbour by more than the robot's
-  climbable step is not traversable. "Higher" is the signed height over the pair's mean
-  tangent plane, n̄·(p_i − p_j) (as ``geometry.step_height`` but signed, so only the
-  upper node of a step is marked and the floor next to a box stays traversable). The
+* **wheel step** — a node higher than a ground-like ``pos`` neighbour (slope within the
+  limit) by more than the robot's climbable step is not traversable. "Higher" is the
+  signed height over the pair's mean tangent plane, n̄·(p_i − p_j) (as
+  ``geometry.step_height`` but signed, so only the upper node of a step is marked and
+  the floor next to a box stays traversable). The
   climbable step is ``min(max_step_height, wheel_radius)``: a wheel cannot mount a step
-  above its axle, whatever the profile claims.
+  above its axle, whatever the profile claims. A wall neighbour is left out: the mean
+  tangent plane of a floor node and a wall node is tilted ~45°, and the "height" over it
+  says nothing about a step.
 * **body clearance** — a node higher than ``body_clearance`` over the tangent plane of
   any ground-like node (slope within the limit) within ``clearance_radius`` in xy is not
   traversable: with the wheels on that ground the body would strike it. This catches
@@ -34,7 +37,9 @@ def climbable_step(robot: RobotProfile) -> float:
 
 
 @nb.njit(cache=True)
-def _step_violations(st: S.MapState, slots: NDArray[np.int64], max_step: float) -> None:
+def _step_violations(
+    st: S.MapState, slots: NDArray[np.int64], max_step: float, cos_slope: float
+) -> None:
     clear = np.uint8(~S.TRAVERSABLE & 0xFF)
     for t in range(slots.shape[0]):
         i = slots[t]
@@ -42,7 +47,7 @@ def _step_violations(st: S.MapState, slots: NDArray[np.int64], max_step: float) 
             continue
         for k in range(st.nbr.shape[1]):
             j = st.nbr[i, k]
-            if j < 0 or (st.emask[i, k] & S.POS) == 0:
+            if j < 0 or (st.emask[i, k] & S.POS) == 0 or abs(st.nor[j, 2]) < cos_slope:
                 continue
             sx = st.nor[i, 0] + st.nor[j, 0]
             sy = st.nor[i, 1] + st.nor[j, 1]
@@ -123,7 +128,7 @@ def apply_embodiment(
     """
     if len(slots) == 0:
         return
-    _step_violations(st, slots, float(max_step))
+    _step_violations(st, slots, float(max_step), float(np.cos(max_slope_rad)))
     n = int(st.ctr[S.C_SLOTS])
     live = np.flatnonzero(st.flags[:n] & S.ALIVE)
     ground = live[np.abs(st.nor[live, 2]) >= np.cos(max_slope_rad)]

@@ -26,7 +26,8 @@ class FrameSamples:
             float64 is the array the sample indices refer to.
         rad2: (P,) squared add-if-silent radius of each point (m²): r_pos², or
             r_pos_att² near an attention node.
-        near: (P,) bool, the point lies within ``relearn_radius`` of an attention node.
+        near: (P,) bool, the point lies within ``relearn_radius`` (3-D) of a relearning
+            centre (``attention_points``).
         idx: (S,) int64 rows of ``grid.points`` in learning order.
         position: (3,) robot base position, metres.
         stamp: frame stamp, seconds.

@@ -113,9 +113,8 @@ def refresh(g: ReferenceGNGDT, touched: NDArray[np.int64]) -> None:
         else:
             g.flags[s] &= ~TRAV
     for s in ring:
-        if g.flags[s] & TRAV and any(
-            _signed_height(g, s, j) > g.max_step for j in _pos_neighbours(g, s)
-        ):
+        ground_nbrs = [j for j in _pos_neighbours(g, s) if abs(g.nor[j, 2]) >= cos_max]
+        if g.flags[s] & TRAV and any(_signed_height(g, s, j) > g.max_step for j in ground_nbrs):
             g.flags[s] &= ~TRAV
     live = g.live()
     ground = live[np.abs(g.nor[live, 2]) >= math.cos(g.robot.max_slope)]

@@ -23,18 +23,26 @@ class AttentionParams:
         th_num: node i is an attention node when |D_i| ≥ th_num (Eq. 6). Default 5.
         explained_by_map: beyond the paper — a deviating point counts in D_i only when
             the map does not already model it: its nearest node is traversable and the
-            point deviates by more than th_dev from that node's plane too. Points on a
-            wall (nearest node: a wall node) or on an obstacle that relearning has
-            already resolved are explained. ``False`` is Eq. 5 to the letter, which in
-            an enclosed space flags every floor node beside a wall (Eq. 3 is xy-only)
-            and makes relearning cascade outwards from each obstacle. Default True.
-        r_pos_att: the lowered insertion radius (m) for samples near attention nodes
+            point lies farther than explain_tolerance · th_dev from that node's plane.
+            Points on a wall (nearest node: a wall node) or on an obstacle relearning
+            has already turned into non-traversable nodes are explained. ``False`` is
+            Eq. 5 to the letter, which in an enclosed space flags every floor node
+            beside a wall (Eq. 3 is xy-only). Default True.
+        explain_tolerance: fraction of th_dev within which a *traversable* nearest node's
+            plane explains a point. 0 (the default): only non-traversable nodes explain,
+            so a node half pulled up onto an obstacle (a tilted plane a few cm up, still
+            traversable) does not end the relearning early.
+        min_neighbours: only nodes with at least this many ``pos`` neighbours are
+            evaluated: the plane of Eq. 1 is the PCA normal of the node's 1-ring, which
+            three nearly collinear points (a ring of two) leave undetermined. Default 3.
+        r_pos_att: the lowered insertion radius (m) for relearning samples
             (r_pos_att < r_pos). Near the robot's climbable step, so a protrusion that
             matters gets a node of its own. Default 0.05.
-        relearn_share: share of each frame's samples drawn from points near attention
-            nodes (the rest uniformly from the window). Default 0.3.
-        relearn_radius: points within this xy distance (m) of an attention node are
-            "near" it (priority sampling and r_pos_att). Default 0.12.
+        relearn_share: share of each frame's samples drawn from the relearning set (the
+            rest uniformly from the window). Default 0.3.
+        relearn_radius: the relearning set is the frame's points within this distance
+            (m, 3-D) of the previous frame's information-deficient points — the points
+            counted in D_i of an attention node. Default 0.06.
     """
 
     enabled: bool = True
@@ -42,9 +50,11 @@ class AttentionParams:
     th_dev: float = 0.03
     th_num: int = 5
     explained_by_map: bool = True
+    explain_tolerance: float = 0.5
+    min_neighbours: int = 3
     r_pos_att: float = 0.05
     relearn_share: float = 0.3
-    relearn_radius: float = 0.12
+    relearn_radius: float = 0.06
 
     def __post_init__(self) -> None:
         if self.r_pos is not None:
@@ -52,6 +62,8 @@ class AttentionParams:
             check(self.r_pos_att < self.r_pos, "r_pos_att", "must be < r_pos")
         check(self.th_dev > 0.0, "th_dev", "must be > 0")
         check(self.th_num >= 1, "th_num", "must be >= 1")
+        check(0.0 <= self.explain_tolerance <= 1.0, "explain_tolerance", "must be in [0, 1]")
+        check(0 <= self.min_neighbours <= 64, "min_neighbours", "must be in [0, 64]")
         check(self.r_pos_att > 0.0, "r_pos_att", "must be > 0")
         check(0.0 <= self.relearn_share < 1.0, "relearn_share", "must be in [0, 1)")
         check(self.relearn_radius > 0.0, "relearn_radius", "must be > 0")

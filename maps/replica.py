@@ -144,35 +144,7 @@ class Replica:
             raise ValueError(f"delta of robot {delta.robot!r} applied to {self.robot!r}")
         e = int(delta.epoch)
         self._grow(self.ids.shape[0], delta.max_degree)
-        changed = 0
-        starts = np.searchsorted(delta.adj_src, delta.ids, side="left")
-        ends = np.searchsorted(delta.adj_src, delta.ids, side="right")
-        for i in range(len(delta.ids)):
-            nid = int(delta.ids[i])
-            v = (e, int(delta.revs[i]))
-            if v <= self._dead.get(nid, NO_VERSION):
-                continue
-            r = self._row.get(nid)
-            if r is None:
-                if v <= self.floor:
-                    continue  # a newer snapshot proved this node gone
-                r = self._take_row()
-                self._row[nid] = r
-            elif v <= (int(self.ver_e[r]), int(self.ver_r[r])):
-                continue
-            self.ids[r] = nid
-            self.pos[r] = delta.positions[i]
-            self.nor[r] = delta.normals[i]
-            self.flags[r] = delta.flags[i]
-            self.wins[r] = delta.wins[i]
-            self.stamps[r] = delta.stamps[i]
-            self.ver_e[r], self.ver_r[r] = v
-            s, t = int(starts[i]), int(ends[i])
-            self.adj[r] = -1
-            self.adj[r, : t - s] = delta.adj_dst[s:t]
-            self.adj_mask[r, : t - s] = delta.adj_mask[s:t]
-            self.adj_age[r, : t - s] = delta.adj_age[s:t]
-            changed += 1
+        changed = self._upsert(delta, e)
         for nid_, rev in zip(delta.dead_ids.tolist(), delta.dead_revs.tolist(), strict=True):
             v = (e, int(rev))
             if nid_ in self._row and self.version_of(nid_) <= v:
@@ -194,6 +166,59 @@ class Replica:
             )
         self.changes += changed
         return changed
+
+    def _upsert(self, d: MapDelta, e: int) -> int:
+        """The node rows of ``d`` (epoch ``e``) that win, written in one vectorised pass."""
+        n = len(d.ids)
+        if n == 0:
+            return 0
+        ids = d.ids.tolist()
+        revs = d.revs.tolist()
+        rows = np.array([self._row.get(i, -1) for i in ids], np.int64)
+        tomb = [self._dead.get(i) for i in ids]
+        win = np.ones(n, bool)
+        for k in np.flatnonzero(np.array([t is not None for t in tomb])).tolist():
+            win[k] = (e, revs[k]) > tomb[k]  # type: ignore[operator]
+        old = rows >= 0
+        r_old = rows[old]
+        oe, orv = self.ver_e[r_old], self.ver_r[r_old]
+        win[old] &= (e > oe) | ((e == oe) & (d.revs[old] > orv))
+        fresh = np.flatnonzero(~old & win)
+        if len(fresh):
+            floor_ok = (e > self.floor[0]) | (
+                (e == self.floor[0]) & (d.revs[fresh] > self.floor[1])
+            )
+            win[fresh[~floor_ok]] = False  # a newer snapshot proved these nodes gone
+            for k in fresh[floor_ok].tolist():
+                r = self._take_row()
+                self._row[ids[k]] = r
+                rows[k] = r
+        acc = np.flatnonzero(win)
+        if not len(acc):
+            return 0
+        r = rows[acc]
+        self.ids[r] = d.ids[acc]
+        self.pos[r] = d.positions[acc]
+        self.nor[r] = d.normals[acc]
+        self.flags[r] = d.flags[acc]
+        self.wins[r] = d.wins[acc]
+        self.stamps[r] = d.stamps[acc]
+        self.ver_e[r] = e
+        self.ver_r[r] = d.revs[acc]
+        self.adj[r] = -1
+        self.adj_mask[r] = 0
+        self.adj_age[r] = 0
+        if len(d.adj_src):
+            # adjacency rows are sorted by src: column = rank within the src's group
+            src_pos = np.searchsorted(d.ids, d.adj_src)
+            first = np.searchsorted(d.adj_src, d.adj_src, side="left")
+            col = np.arange(len(d.adj_src)) - first
+            take = win[src_pos]
+            rr, cc = rows[src_pos[take]], col[take]
+            self.adj[rr, cc] = d.adj_dst[take]
+            self.adj_mask[rr, cc] = d.adj_mask[take]
+            self.adj_age[rr, cc] = d.adj_age[take]
+        return len(acc)
 
     def _apply_floor(self, floor: Version, present: NDArray[np.int64]) -> int:
         changed = 0

@@ -109,9 +109,11 @@ def _encode(h: _Header, strings: list[str], arrays: dict[str, NDArray[Any]]) -> 
     return bytes(out)
 
 
-def encode_delta(d: MapDelta) -> bytes:
-    """A delta or snapshot (``d.full``) as payload bytes."""
-    d.validate("delta to encode")
+def encode_delta(d: MapDelta, *, validate: bool = True) -> bytes:
+    """A delta or snapshot (``d.full``) as payload bytes (``validate=False`` skips the
+    checks for a delta just cut from a map, which holds by construction)."""
+    if validate:
+        d.validate("delta to encode")
     h = _Header(
         KIND_SNAPSHOT if d.full else KIND_DELTA, d.epoch, d.seq, d.base_revision, d.revision,
         d.next_id, d.cell_size, d.stamp, len(d.ids), len(d.adj_src), len(d.dead_ids),

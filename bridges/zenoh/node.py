@@ -141,6 +141,7 @@ class ZenohNode:
         self._task_wait_until = -math.inf
         self.tasks_reached = 0
         self.rss_first_minute = math.nan
+        self.rss_by_minute: list[float] = []
         self.started = time.monotonic()
 
     # ------------------------------------------------------------------ goal API
@@ -254,6 +255,7 @@ class ZenohNode:
             "sharing": self.sharing.status(),
             "rss_mb": round(resident_mb(), 2),
             "rss_first_minute_mb": _finite(self.rss_first_minute),
+            "rss_by_sim_minute_mb": list(self.rss_by_minute),
             "uptime_s": round(time.monotonic() - self.started, 2),
         }
 
@@ -323,8 +325,10 @@ class ZenohNode:
             if now - last_pub >= 1.0 / p.publish_hz - 1e-9:
                 self._share(frame.stamp)
                 last_pub = now
-            if now - t0 >= 60.0 and math.isnan(self.rss_first_minute):
-                self.rss_first_minute = resident_mb()
+            if now - t0 >= 60.0 * (len(self.rss_by_minute) + 1):
+                self.rss_by_minute.append(round(resident_mb(), 2))  # end of each sim minute
+                if math.isnan(self.rss_first_minute):
+                    self.rss_first_minute = self.rss_by_minute[0]
             if now - last_status >= 1.0 / p.status_hz - 1e-9:
                 self._put_json("status", self.status())
                 last_status = now

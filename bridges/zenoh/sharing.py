@@ -118,7 +118,7 @@ class MapSharing:
                 stamp=t,
             )  # fmt: skip
         st.apply_own(d)
-        payload = encode_delta(d)
+        payload = encode_delta(d, validate=False)  # cut from a checked map just now
         try:
             self._pub.put(payload)
             st.published_nodes += len(d)

@@ -190,9 +190,9 @@ class Replica:
             )
             win[fresh[~floor_ok]] = False  # a newer snapshot proved these nodes gone
             for k in fresh[floor_ok].tolist():
-                r = self._take_row()
-                self._row[ids[k]] = r
-                rows[k] = r
+                row = self._take_row()
+                self._row[ids[k]] = row
+                rows[k] = row
         acc = np.flatnonzero(win)
         if not len(acc):
             return 0

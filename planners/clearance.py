@@ -56,6 +56,80 @@ def _segments_ok(
     return True
 
 
+@nb.njit(cache=True)
+def _grid_dijkstra(allowed: NDArray[np.bool_], src: int, dst: int) -> NDArray[np.int64]:
+    """Cells (flat indices) of the shortest 8-connected path src → dst over allowed
+    cells (the start cell may be blocked: the robot is already there); empty if none."""
+    h, w = allowed.shape
+    n = h * w
+    dist = np.full(n, np.inf)
+    pred = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    keys = np.empty(8 * n + 1)
+    vals = np.empty(8 * n + 1, np.int64)
+    size = 0
+    dist[src] = 0.0
+    keys[0], vals[0], size = 0.0, src, 1
+    diag = math.sqrt(2.0)
+    while size > 0:
+        # pop the minimum (binary heap)
+        u = vals[0]
+        size -= 1
+        keys[0], vals[0] = keys[size], vals[size]
+        i = 0
+        while True:
+            left = 2 * i + 1
+            if left >= size:
+                break
+            c = left + 1 if left + 1 < size and keys[left + 1] < keys[left] else left
+            if keys[i] <= keys[c]:
+                break
+            keys[i], keys[c] = keys[c], keys[i]
+            vals[i], vals[c] = vals[c], vals[i]
+            i = c
+        if done[u]:
+            continue
+        done[u] = True
+        if u == dst:
+            break
+        ur, uc = u // w, u % w
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                if dr == 0 and dc == 0:
+                    continue
+                vr, vc = ur + dr, uc + dc
+                if vr < 0 or vr >= h or vc < 0 or vc >= w or not allowed[vr, vc]:
+                    continue
+                v = vr * w + vc
+                nd = dist[u] + (diag if dr != 0 and dc != 0 else 1.0)
+                if nd < dist[v]:
+                    dist[v] = nd
+                    pred[v] = u
+                    j = size
+                    keys[j], vals[j] = nd, v
+                    size += 1
+                    while j > 0:
+                        p = (j - 1) >> 1
+                        if keys[p] <= keys[j]:
+                            break
+                        keys[p], keys[j] = keys[j], keys[p]
+                        vals[p], vals[j] = vals[j], vals[p]
+                        j = p
+    if not done[dst]:
+        return np.zeros(0, np.int64)
+    count = 0
+    v = dst
+    while v >= 0:
+        count += 1
+        v = pred[v]
+    out = np.empty(count, np.int64)
+    v = dst
+    for k in range(count - 1, -1, -1):
+        out[k] = v
+        v = pred[v]
+    return out
+
+
 class ClearanceGrid:
     """Allowed-space grid over an xy box of one map revision (built per smoothing call,
     over the plan's bounding box plus a margin, so huge maps cost what the plan spans).
@@ -180,6 +254,38 @@ class AllowedSpace:
         """True when every cell along the (N, 2+) polyline is allowed (dense check)."""
         xy = np.ascontiguousarray(pts[:, :2], dtype=np.float64)
         return bool(_segments_ok(self.allowed, xy, self.ox, self.oy, self.res))
+
+    def grid_path(
+        self, a: NDArray[np.float64], b: NDArray[np.float64], margin: float = 2.0
+    ) -> NDArray[np.float64] | None:
+        """(K, 2) shortest 8-connected path of allowed cell centres from a to b inside
+        their bounding box plus ``margin`` (m); the exact end points replace the first and
+        last centres. None when there is none."""
+        lo = np.minimum(a[:2], b[:2]) - margin
+        hi = np.maximum(a[:2], b[:2]) + margin
+        r0 = max(0, math.floor((lo[1] - self.oy) / self.res))
+        c0 = max(0, math.floor((lo[0] - self.ox) / self.res))
+        r1 = min(self.h, math.floor((hi[1] - self.oy) / self.res) + 1)
+        c1 = min(self.w, math.floor((hi[0] - self.ox) / self.res) + 1)
+        window = np.ascontiguousarray(self.allowed[r0:r1, c0:c1])
+        h, w = window.shape
+        ra, ca = (
+            math.floor((a[1] - self.oy) / self.res) - r0,
+            math.floor((a[0] - self.ox) / self.res) - c0,
+        )
+        rb, cb = (
+            math.floor((b[1] - self.oy) / self.res) - r0,
+            math.floor((b[0] - self.ox) / self.res) - c0,
+        )
+        if not (0 <= ra < h and 0 <= ca < w and 0 <= rb < h and 0 <= cb < w):
+            return None
+        cells = _grid_dijkstra(window, ra * w + ca, rb * w + cb)
+        if len(cells) == 0:
+            return None
+        r, c = cells // w + r0, cells % w + c0
+        xy = np.stack([self.ox + (c + 0.5) * self.res, self.oy + (r + 0.5) * self.res], axis=1)
+        xy[0], xy[-1] = a[:2], b[:2]
+        return xy
 
 
 def _inside(

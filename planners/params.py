@@ -43,10 +43,11 @@ class PlannerParams:
         (Mid-360: −7° lowest beam at 0.65 m) first sees the floor ≈ 5 m away.
     grid_resolution: cell edge (m, default 0.05) of the clearance grid the ``ompl``
         planner smooths against.
+    smoothing_margin: the smoothed path keeps ``clearance`` plus this (m, default 0.15)
+        from obstacles: shortcuts run close to corners, and a box corner lies up to
+        ~V_thv/3 outside the segment joining its nearest surface nodes.
     support_radius: the smoothed path stays within this distance (m, default 0.35) of
         the planning graph's nodes and edges, i.e. inside mapped space.
-    last_stretch_time_s: OMPL RRTConnect budget (s, default 0.05) for the last stretch
-        from the final node to the exact goal when the straight line is blocked.
     """
 
     planner: str = "astar"
@@ -59,8 +60,8 @@ class PlannerParams:
     snap_radius: float = 1.0
     first_mile_radius: float = 6.0
     grid_resolution: float = 0.05
+    smoothing_margin: float = 0.15
     support_radius: float = 0.35
-    last_stretch_time_s: float = 0.05
 
     def __post_init__(self) -> None:
         _check(bool(self.planner), "planner", "must not be empty")
@@ -91,5 +92,9 @@ class PlannerParams:
             "must be >= 0",
         )
         _check(self.grid_resolution > 0.0, "grid_resolution", "must be > 0")
+        _check(
+            math.isfinite(self.smoothing_margin) and self.smoothing_margin >= 0.0,
+            "smoothing_margin",
+            "must be >= 0",
+        )
         _check(self.support_radius > 0.0, "support_radius", "must be > 0")
-        _check(self.last_stretch_time_s > 0.0, "last_stretch_time_s", "must be > 0")

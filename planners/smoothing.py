@@ -1,5 +1,6 @@
 """The ``ompl`` planner: A* on the graph, then OMPL shortens and smooths the node path
-against the map's clearance and plans the last stretch to the exact goal.
+against the map's clearance, and the last stretch to the exact goal is added (straight,
+or a grid path around an obstacle, shortened by OMPL too).
 
 Guarantees (tested): the result is never longer than the path it smooths (the node
 path, plus the last stretch when there is one) and never leaves the allowed space of
@@ -48,8 +49,8 @@ def _ompl() -> tuple[Any, Any, Any]:
 
 
 class OmplPlanner(AStarPlanner):
-    """A* + OMPL path simplification (``reduceVertices``, ``ropeShortcutPath``,
-    ``smoothBSpline``) and an OMPL ``RRTConnect`` last stretch to the exact goal."""
+    """A* + OMPL path simplification (``ropeShortcutPath``, ``smoothBSpline``), and a
+    last stretch to the exact goal (straight, or around an obstacle on the grid)."""
 
     name = "ompl"
 
@@ -94,7 +95,7 @@ class OmplPlanner(AStarPlanner):
             g,
             pts.min(axis=0) - _MARGIN,
             pts.max(axis=0) + _MARGIN,
-            clearance=self.clearance,
+            clearance=self.clearance + self.params.smoothing_margin,
             support=self.params.support_radius,
             resolution=self.params.grid_resolution,
         )
@@ -157,8 +158,10 @@ class OmplPlanner(AStarPlanner):
     ) -> NDArray[np.float64]:
         best = pts
         simplifier = og.PathSimplifier(si)
+        # deterministic stages only: OMPL seeds each simplifier's RNG from a process-wide
+        # sequence, so its random shortcutting (reduceVertices) would make a plan depend
+        # on how many plans the process made before it
         stages = (
-            simplifier.reduceVertices,
             simplifier.ropeShortcutPath,
             lambda p: simplifier.smoothBSpline(p, 3),
         )
@@ -189,22 +192,16 @@ class OmplPlanner(AStarPlanner):
         a: NDArray[np.float64],
         b: NDArray[np.float64],
     ) -> NDArray[np.float64] | None:
-        """Polyline a → b inside the allowed space (None when b is not allowed or no
-        path is found in the time budget): straight when it can be, else RRTConnect."""
+        """Polyline a → b inside the allowed space, or None when b is not allowed or
+        cannot be reached: straight when it can be, else the shortest 8-connected path
+        on the clearance grid (deterministic, unlike a sampling planner), shortened and
+        smoothed by the OMPL simplifier."""
         if not free.is_valid(float(b[0]), float(b[1])):
             return None
         straight = np.vstack([a, b])
         if space.polyline_valid(straight):
             return straight
-        ss = og.SimpleSetup(si)
-        start, goal = si.allocState(), si.allocState()
-        start[0], start[1] = float(a[0]), float(a[1])
-        goal[0], goal[1] = float(b[0]), float(b[1])
-        ss.setStartAndGoalStates(start, goal)
-        ss.setPlanner(og.RRTConnect(si))
-        if not ss.solve(self.params.last_stretch_time_s) or not ss.haveExactSolutionPath():
-            return None
-        raw = self._from_path(ss.getSolutionPath())
-        if not space.polyline_valid(raw):
+        raw = space.grid_path(a, b)
+        if raw is None or not space.polyline_valid(raw):
             return None
         return self._simplify(og, si, space, raw) if len(raw) >= 3 else raw

@@ -139,7 +139,7 @@ def test_last_stretch_reaches_the_exact_goal(ompl_planner) -> None:  # type: ign
     np.testing.assert_allclose(far.poses[-1, :2], far.positions[-1, :2])
 
 
-def test_last_stretch_around_an_obstacle_uses_rrt_connect(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+def test_last_stretch_around_an_obstacle_goes_round_it(ompl_planner) -> None:  # type: ignore[no-untyped-def]
     from topo_nav.planners.clearance import AllowedSpace
     from topo_nav.planners.smoothing import _ompl
 
@@ -157,6 +157,8 @@ def test_last_stretch_around_an_obstacle_uses_rrt_connect(ompl_planner) -> None:
     np.testing.assert_allclose(out[[0, -1]], [a, b])
     assert space.polyline_valid(out)
     assert np.max(out[:, 1]) >= 3.0  # it went round the wall's end
+    again = smooth._last_stretch(ob, og, si, space, space, a, b)
+    np.testing.assert_array_equal(out, again)  # deterministic
     # an unreachable goal (inside the wall) gives no stretch
     assert smooth._last_stretch(ob, og, si, space, space, a, np.array([2.0, 1.0])) is None
 
@@ -167,4 +169,4 @@ def test_smoothing_is_reproducible(ompl_planner) -> None:  # type: ignore[no-unt
     a = smooth.plan(m, (0.0, 0.0), (10.0, 10.0))
     b = smooth.plan(m, (0.0, 0.0), (10.0, 10.0))
     assert a.node_ids.tolist() == b.node_ids.tolist()
-    assert a.length <= a.length + 1e-12 and b.length <= polyline_length(a.poses) * 1.05
+    np.testing.assert_array_equal(a.poses, b.poses)

@@ -149,7 +149,8 @@ def run_navigator(quick: bool) -> dict[str, Any]:
             t0 = time.perf_counter()
             source.publish()
             times.append(time.perf_counter() - t0)
-            assert nav.plan is not plan and victim not in nav.plan.node_ids
+            new = nav.plan
+            assert new is not None and new is not plan and victim not in new.node_ids
         t = 1e3 * np.array(times)
         out[f"lattice_{side * side}"] = {
             "nodes": side * side,

@@ -54,7 +54,7 @@ def plan_png(
         seg = np.stack([pos[rows[:, 0], :2], pos[rows[:, 1], :2]], axis=1)
         from matplotlib.collections import LineCollection
 
-        ax.add_collection(LineCollection(seg, colors="#9cc9e0", linewidths=0.5))
+        ax.add_collection(LineCollection(list(seg), colors="#9cc9e0", linewidths=0.5))
     ax.scatter(pos[~trav, 0], pos[~trav, 1], s=5, c="#c0392b", label="not traversable")
     ax.scatter(pos[trav, 0], pos[trav, 1], s=5, c="#2e86c1", label="traversable")
     ax.plot(plan.poses[:, 0], plan.poses[:, 1], "-", c="#8e44ad", lw=2.0, label="plan")
@@ -119,7 +119,12 @@ def plan(
         f"{len(result)} nodes, {1e3 * result.planning_time:.2f} ms, to the {kind}"
     )
     if json_out is not None:
-        payload = {"map": str(map_file), "robot": profile.name, "start": s, "goal": g}
+        payload: dict[str, object] = {
+            "map": str(map_file),
+            "robot": profile.name,
+            "start": s,
+            "goal": g,
+        }
         payload.update(result.to_dict())
         write_text_atomic(json_out, json.dumps(payload, indent=2) + "\n")
         typer.echo(f"wrote {json_out}", err=True)

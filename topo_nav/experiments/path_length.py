@@ -74,6 +74,19 @@ class RunResult:
         }
 
 
+def default_config() -> Config:
+    """The defaults, with the ``ompl`` planner when OMPL is installed: the paper's robot
+    drives smooth paths, and raw node paths on an ATC-DT map zig-zag between nodes
+    (that length is the planner's, not the map's)."""
+    import importlib.util
+
+    from topo_nav.planners import PlannerParams
+
+    if importlib.util.find_spec("ompl") is None:
+        return Config()
+    return Config(planner=PlannerParams(planner="ompl"))
+
+
 def run_seed(seed: int, run: int) -> int:
     """Seed of run ``run`` (the same in every condition)."""
     return int(np.random.SeedSequence([seed, run]).generate_state(1)[0])
@@ -103,7 +116,7 @@ def run_once(
     from topo_nav.sim import OdomNoise, Simulator
 
     t_wall = time.perf_counter()
-    cfg = config.replace(deletion=dataclasses.replace(config.deletion, mode=condition))
+    cfg = config.replace(deletion=dataclasses.replace(config.deletion, mode=condition))  # type: ignore[arg-type]
     s = run_seed(seed, run)
     sim = Simulator(world, profile=robot, seed=s, odom_noise=OdomNoise(seed=s))
     mapper = GlobalMapper(robot=robot, config=cfg, seed=s)
@@ -211,7 +224,7 @@ def run_experiment(name: str, options: ExperimentOptions) -> dict[str, Any]:
     from topo_nav.viz import make_viz
 
     world = load_world(options.world or name)
-    config = load_config(options.config) if options.config else Config()
+    config = load_config(options.config) if options.config else default_config()
     pitch = (
         DEFAULT_SENSOR_PITCH_DEG if options.sensor_pitch_deg is None else options.sensor_pitch_deg
     )

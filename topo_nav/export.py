@@ -5,8 +5,9 @@ a ``FeatureCollection``; each node a ``Point`` feature with ``properties.id`` (u
 ``frame`` and ``metadata``; each *directed* edge a ``MultiLineString`` feature with
 ``id``, ``startid``, ``endid``, ``cost``, ``overridable`` and ``metadata``, one per
 direction; ids unique across nodes and edges. The graph exported is the planner's:
-``topo_nav.planners.graph.build_graph`` (the ``tra`` topology, minus nodes steeper than
-the max slope or closer than the clearance to an obstacle) with its edge costs
+``topo_nav.planners.graph.build_graph`` without proximity links (the map's ``tra``
+topology, minus nodes steeper than the max slope or closer than the clearance to an
+obstacle, and edges grazing an obstacle) with its edge costs
 d_ij + α·(R_i + R_j + r_env), so Nav2 routes over what topo-nav's own planner would.
 Node feature ids are the map's node ids; edge ids start above the largest node id.
 
@@ -15,6 +16,7 @@ All writes are atomic (``topo_nav.maps.atomic``).
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 from pathlib import Path
@@ -123,7 +125,10 @@ def nav2_route_graph(
     """
     from topo_nav.planners.graph import build_graph
 
-    g = build_graph(m, params or PlannerParams(), _embodiment(robot))
+    # the map's own tra topology: no proximity links across gaps (the planner's own
+    # graph may add them, Nav2 gets only edges the map learned)
+    planner = dataclasses.replace(params or PlannerParams(), link_radius_cells=0.0)
+    g = build_graph(m, planner, _embodiment(robot))
     if len(g.indices) == 0:
         raise ExportError(
             f"the map has no traversable edge to export ({len(m)} nodes, "

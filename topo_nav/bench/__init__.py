@@ -18,6 +18,8 @@ SECTIONS: dict[str, str] = {
     "sim": "topo_nav.bench.sim",
     "recordings": "topo_nav.bench.recordings",
     "atc_dt": "topo_nav.bench.atc_dt",
+    "gng_dt": "topo_nav.bench.gng",
+    "attention": "topo_nav.bench.gng_attention",
     "free_area": "topo_nav.bench.free_area",
     "visibility": "topo_nav.bench.visibility",
     "planner": "topo_nav.bench.planner",

@@ -19,6 +19,7 @@ from topo_nav.frame import Frame
 from topo_nav.learning import gng_reference_geometry as G
 from topo_nav.learning.gng_embodiment import climbable_step
 from topo_nav.learning.gng_frame import FrameSamples, prepare
+from topo_nav.maps import state as S
 from topo_nav.params.attention import AttentionParams
 from topo_nav.params.gng_dt import GNGDTParams
 from topo_nav.robots import RobotProfile
@@ -67,6 +68,22 @@ class ReferenceGNGDT:
         self.next_id = 0
         self.step = 0
         self.g = [1.0, 1.0]
+
+    @classmethod
+    def from_learner(cls, g: Any, *, seed: int = 0) -> ReferenceGNGDT:
+        """A reference holding exactly the state of the compiled learner ``g`` (a
+        ``GNGDT``), so both can learn the same next frames (the bench does)."""
+        st = g.map_.state
+        n = int(st.ctr[S.C_SLOTS])
+        ref = cls(g.params, g.robot, seed=seed, attention=g.attention, capacity=max(20000, 4 * n))
+        ref.pos[:n], ref.nor[:n] = st.pos[:n], st.nor[:n]
+        ref.flags[:n], ref.wins[:n], ref.ids[:n] = st.flags[:n], st.wins[:n], st.ids[:n]
+        ref.nbr[:n], ref.age[:n], ref.emask[:n] = st.nbr[:n], st.age[:n], st.emask[:n]
+        ref.err[:n], ref.util[:n] = g._err[:n], g._util[:n]
+        ref.free = [int(s) for s in st.free[: int(st.ctr[S.C_FREE])]]
+        ref.n_slots, ref.next_id = n, int(st.ctr[S.C_NEXT_ID])
+        ref.step = int(g.counters["samples"])
+        return ref
 
     # ------------------------------------------------------------------ map primitives
     @property

@@ -25,6 +25,7 @@ SECTIONS: dict[str, str] = {
     "planner": "topo_nav.bench.planner",
     "navigator": "topo_nav.bench.navigator",
     "ros2": "topo_nav.bench.ros2",
+    "zenoh": "topo_nav.bench.zenoh",
 }
 
 

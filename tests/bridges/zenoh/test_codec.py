@@ -11,6 +11,7 @@ import pytest
 from tests.maps.sharing_mapgen import random_history
 from topo_nav.bridges.zenoh import PayloadError, decode_delta, decode_map, encode_delta, encode_map
 from topo_nav.bridges.zenoh.codec import HEADER_SIZE, MAGIC
+from topo_nav.bridges.zenoh.fuzz import fuzz_decoders, seed_payloads
 from topo_nav.maps import TopoMap
 from topo_nav.maps.delta import make_delta
 from topo_nav.maps.merge import merge
@@ -136,55 +137,11 @@ def test_corruption_and_truncation_and_kind_mixups() -> None:
         decode_delta(_sample_payloads()[-1])
 
 
-def fuzz(n_random: int, n_mutated: int, seed: int = 0) -> dict[str, int]:
-    """Random and mutated payloads through both decoders; returns the counts.
-
-    Half of the mutations get their checksum recomputed so they reach the array checks.
-    Any exception other than ``PayloadError`` propagates (a crash fails the test).
-    """
-    rng = np.random.default_rng(seed)
-    seeds = _sample_payloads()
-    counts = {"payloads": 0, "refused": 0, "accepted": 0}
-
-    def run(blob: bytes) -> None:
-        for decoder in (decode_delta, decode_map):
-            counts["payloads"] += 1
-            try:
-                decoder(blob)
-                counts["accepted"] += 1
-            except PayloadError:
-                counts["refused"] += 1
-
-    for _ in range(n_random):
-        n = int(rng.integers(0, 400))
-        blob = bytearray(rng.integers(0, 256, n, dtype=np.uint8).tobytes())
-        if rng.random() < 0.5 and n >= 8:
-            blob[:6] = MAGIC + b"\x01\x00"  # get past the magic and version
-        run(bytes(blob))
-    for _ in range(n_mutated):
-        buf = bytearray(seeds[int(rng.integers(len(seeds)))])
-        op = rng.integers(4)
-        if op == 0:  # flip bytes
-            for i in rng.integers(0, len(buf), int(rng.integers(1, 8))):
-                buf[int(i)] = int(rng.integers(256))
-        elif op == 1:  # truncate or extend
-            buf = buf[: int(rng.integers(0, len(buf)))] if rng.random() < 0.5 else buf + b"\0" * 8
-        elif op == 2:  # overwrite a header field with an extreme value
-            off = int(rng.choice([8, 16, 24, 32, 40, 48, 56, 64, 68, 72, 76, 78]))
-            width = 2 if off >= 76 else (4 if off >= 64 else 8)
-            buf[off : off + width] = rng.choice([0, 1, 255]).tobytes()[:1] * width
-        else:  # overwrite an 8-byte word of the arrays with a special value
-            off = HEADER_SIZE + 8 * int(rng.integers(0, max(1, (len(buf) - HEADER_SIZE) // 8 - 1)))
-            special = [np.nan, np.inf, -1.0, 1e300, 0.0]
-            buf[off : off + 8] = struct.pack("<d", special[int(rng.integers(len(special)))])
-        if rng.random() < 0.5 and len(buf) >= 4:
-            _fix_crc(buf)
-        run(bytes(buf))
-    return counts
-
-
 def test_fuzz_ten_thousand_payloads_without_a_crash() -> None:
-    counts = fuzz(n_random=5000, n_mutated=5000)
-    assert counts["payloads"] == 20000
-    assert counts["refused"] + counts["accepted"] == counts["payloads"]
+    seeds = [*_sample_payloads(), *seed_payloads(1)]
+    counts = fuzz_decoders(n_random=5000, n_mutated=5000, seed=0, seeds=seeds)
+    assert counts["crashes"] == 0, counts["crash_examples"]
+    assert counts["decoder_calls"] == 20000
+    assert counts["refused"] + counts["accepted"] == counts["decoder_calls"]
     assert counts["refused"] > 15000  # random bytes are never a map
+    assert counts["accepted"] > 0  # some mutations (e.g. of a stamp) are still valid maps

@@ -1,0 +1,110 @@
+"""``topo-nav experiment attention`` end to end on a small world: JSON, PNG, saved maps,
+the Rerun recording, and bad input as one line with exit code 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from topo_nav.cli import main
+from topo_nav.maps import load
+
+SMALL = {
+    "name": "attention-small",
+    "ground": {"size": [5.0, 3.0], "origin": [-1.0, -1.5], "tile": 0.3, "roughness": 0.003},
+    "objects": [
+        {
+            "id": "b30",
+            "type": "protrusion",
+            "center": [1.4, 0.6],
+            "size": [0.1, 0.1],
+            "height": 0.03,
+        },
+        {
+            "id": "b60",
+            "type": "protrusion",
+            "center": [2.0, -0.6],
+            "size": [0.1, 0.1],
+            "height": 0.06,
+        },
+    ],
+    "robot": {"profile": "diablo", "start": [0.0, 0.0, 0.0]},
+    "tasks": [{"goal": [3.0, 0.0]}],
+}
+
+
+@pytest.fixture(scope="module")
+def outputs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, int]:
+    d = tmp_path_factory.mktemp("attention")
+    world = d / "small.yaml"
+    world.write_text(yaml.safe_dump(SMALL))
+    code = main(
+        [
+            "experiment", "attention", "--runs", "1", "--seed", "3", "--world", str(world),
+            "--json", str(d / "att.json"), "--save-maps", str(d / "maps"), "--rrd", str(d / "att.rrd"),
+        ]
+    )  # fmt: skip
+    doc = json.loads((d / "att.json").read_text())
+    return d, doc, code
+
+
+def test_json_has_every_figure_per_condition(outputs: tuple[Path, dict, int]) -> None:
+    _, doc, code = outputs
+    assert code == 0
+    conds = doc["conditions"]
+    assert set(conds) == {"without_attention", "with_attention", "grid"}
+    for c in ("without_attention", "with_attention"):
+        nodes = conds[c]["nodes"]
+        assert nodes["mean"] > 50 and len(nodes["values"]) == 1
+    for c in conds.values():
+        assert 0.0 <= c["obstacle_recall"]["mean"] <= 1.0
+        assert 0.0 <= c["false_positive_rate"]["mean"] <= 1.0
+        assert c["success"] == 1
+    assert 0.0 <= conds["grid"]["flicker"]["mean"] < 1.0
+    base, att = (
+        conds["without_attention"]["nodes"]["mean"],
+        conds["with_attention"]["nodes"]["mean"],
+    )
+    assert doc["increase_pct"] == pytest.approx((att - base) / base * 100.0, abs=0.01)
+    assert [p["obstacle"] for p in doc["protrusions"]] == [False, True]  # 30 mm vs 60 mm
+    assert set(doc["targets_met"]) == {
+        "increase_pct", "obstacle_recall", "recall_above_without", "false_positive_rate",
+    }  # fmt: skip
+    assert doc["seed"] == 3 and doc["config"]["attention"]["enabled"] is True
+
+
+def test_figure_maps_config_and_recording_are_written(outputs: tuple[Path, dict, int]) -> None:
+    d, doc, _ = outputs
+    png = Path(doc["png"])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+    assert Path(doc["config_file"]).is_file()
+    for c in ("without_attention", "with_attention"):
+        m = load(d / "maps" / f"{c}-0.topomap")
+        m.check()
+        assert len(m) > 50 and m.traversable.any()
+        assert m.attention.dtype == np.bool_
+    assert not (d / "maps" / "grid-0.topomap").exists()
+    rr = pytest.importorskip("rerun")
+    entities = {chunk.entity_path for chunk in rr.chunk.RrdReader(str(d / "att.rrd")).stream()}
+    assert {"/world/map/local/nodes", "/plots/gaze_pitch_deg", "/world/scan"} <= entities
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--conditions", "nope"], "unknown condition 'nope'"),
+        (["--world", "no-such-world"], "no-such-world"),
+        (["--runs", "0"], "runs must be >= 1"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["experiment", "attention", *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and message in err[0] and "Traceback" not in err[0]

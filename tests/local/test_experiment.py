@@ -42,12 +42,9 @@ def outputs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, int]:
     d = tmp_path_factory.mktemp("attention")
     world = d / "small.yaml"
     world.write_text(yaml.safe_dump(SMALL))
-    code = main(
-        [
-            "experiment", "attention", "--runs", "1", "--seed", "3", "--world", str(world),
-            "--json", str(d / "att.json"), "--save-maps", str(d / "maps"), "--rrd", str(d / "att.rrd"),
-        ]
-    )  # fmt: skip
+    args = ["experiment", "attention", "--runs", "1", "--seed", "3", "--world", str(world)]
+    args += ["--json", str(d / "att.json"), "--save-maps", str(d / "maps")]
+    code = main([*args, "--rrd", str(d / "att.rrd")])
     doc = json.loads((d / "att.json").read_text())
     return d, doc, code
 

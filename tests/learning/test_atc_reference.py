@@ -24,6 +24,7 @@ def _reference_for(atc: ATCDT) -> ATCDTReference:
         contour_gap=atc.contour_gap,
         max_degree=atc.params.max_degree,
         min_edge_age_threshold=atc.params.min_edge_age_threshold,
+        edge_age_win_fraction=atc.params.edge_age_win_fraction,
     )
 
 
@@ -50,14 +51,18 @@ def _compare(atc: ATCDT, ref: ATCDTReference) -> None:
 
 
 @pytest.mark.parametrize(
-    ("seed", "edge_age_reset", "age_floor"), [(0, 0, 40.0), (1, 0, 0.0), (2, 1, 10.0)]
+    ("seed", "edge_age_reset", "age_floor", "win_fraction"),
+    [(0, 0, 40.0, 0.2), (1, 0, 0.0, 0.0), (2, 1, 10.0, 0.05)],
 )
 def test_same_map_as_reference_on_a_fixed_seed(
-    seed: int, edge_age_reset: int, age_floor: float
+    seed: int, edge_age_reset: int, age_floor: float, win_fraction: float
 ) -> None:
     robot = load_profile("crawler")
     params = ATCDTParams(
-        samples_per_frame=1500, edge_age_reset=edge_age_reset, min_edge_age_threshold=age_floor
+        samples_per_frame=1500,
+        edge_age_reset=edge_age_reset,
+        min_edge_age_threshold=age_floor,
+        edge_age_win_fraction=win_fraction,
     )
     atc = ATCDT(params, robot, seed=seed)
     ref = _reference_for(atc)
@@ -104,4 +109,5 @@ _KW = (
     "contour_gap",
     "max_degree",
     "min_edge_age_threshold",
+    "edge_age_win_fraction",
 )

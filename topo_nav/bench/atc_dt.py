@@ -117,6 +117,7 @@ def _time_reference(m: TopoMap, frames: list[Frame], n_samples: int, params: ATC
         max_slope=robot.max_slope,
         contour_gap=atc.contour_gap,
         min_edge_age_threshold=params.min_edge_age_threshold,
+        edge_age_win_fraction=params.edge_age_win_fraction,
     )
     rng = np.random.default_rng(3)
     pts = frames[1].points.astype(np.float64)

@@ -168,6 +168,7 @@ class ATCDT:
             robot,
             self._edge_stats,
             float(self.params.min_edge_age_threshold),
+            float(self.params.edge_age_win_fraction),
             self._mark,
             m.revision,
             touched,

@@ -11,7 +11,7 @@ Edge-age threshold (Toda & Masuyama, IEEE Access 2024, Eq. 9–10, SOINN+ style)
 
 Γ_del (all edges ever deleted by this rule) is kept as two running numbers in
 ``edge_stats`` = [count, sum of ages]; edges of s1 older than max(g_max,
-``min_age_threshold``) lose every topology. (Once |Γ_del| ≫ |Γ|, g_max is the mean
+``min_age_threshold``, ``age_win_fraction`` · M_s1) lose every topology. (Once |Γ_del| ≫ |Γ|, g_max is the mean
 deleted age, a fixed point near where it started; the floor keeps edges whose lens
 between two nodes is sampled rarely, as on floors seen at grazing angles.)
 Quartiles interpolate linearly between order statistics (numpy's default).
@@ -201,6 +201,7 @@ def fit_frame(
     robot: int,
     edge_stats: NDArray[np.float64],
     min_age_threshold: float,
+    age_win_fraction: float,
     mark: NDArray[np.int64],
     mark_val: int,
     touched: NDArray[np.int64],
@@ -298,7 +299,8 @@ def fit_frame(
                 n_e += 1
         if n_e == 0:
             continue
-        g_max = max(edge_age_threshold(ages, n_e, edge_stats), min_age_threshold)
+        floor = max(min_age_threshold, age_win_fraction * st.wins[s1])
+        g_max = max(edge_age_threshold(ages, n_e, edge_stats), floor)
         for k in range(kmax):
             j = st.nbr[s1, k]
             if j >= 0 and st.age[s1, k] > g_max:

@@ -27,7 +27,7 @@ class ATCDTReference:
 
     Args mirror ``ATCDT``'s resolved constants: ``vigilance`` (m), learning-rate
     divisors, ``edge_age_reset``, ``cos_nor``, ``max_step`` (m), ``max_slope`` (rad),
-    ``contour_gap`` (rad), ``max_degree``, ``min_edge_age_threshold``.
+    ``contour_gap`` (rad), ``max_degree``, ``min_edge_age_threshold``, ``edge_age_win_fraction``.
     """
 
     def __init__(
@@ -43,6 +43,7 @@ class ATCDTReference:
         contour_gap: float = math.radians(135.0),
         max_degree: int = 16,
         min_edge_age_threshold: float = 40.0,
+        edge_age_win_fraction: float = 0.2,
     ) -> None:
         self.vigilance = vigilance
         self.winner_divisor = winner_divisor
@@ -54,6 +55,7 @@ class ATCDTReference:
         self.contour_gap = contour_gap
         self.max_degree = max_degree
         self.min_edge_age_threshold = min_edge_age_threshold
+        self.edge_age_win_fraction = edge_age_win_fraction
         self.pos = np.zeros((0, 3))
         self.nor = np.zeros((0, 3))
         self.wins = np.zeros(0)
@@ -156,7 +158,9 @@ class ATCDTReference:
                 g_max = (self.deleted_age_sum / self.deleted_count) * w + g_thr * (1.0 - w)
             else:
                 g_max = g_thr
-            g_max = max(g_max, self.min_edge_age_threshold)
+            g_max = max(
+                g_max, self.min_edge_age_threshold, self.edge_age_win_fraction * self.wins[s1]
+            )
             for j in [j for j, e in self.edges[s1].items() if e[1] > g_max]:
                 self.deleted_count += 1.0
                 self.deleted_age_sum += self.edges[s1][j][1]
@@ -193,7 +197,9 @@ class ATCDTReference:
         ring1 = self._ring(touched)
         for i in sorted(ring1):
             self.nor[i] = self._normal(i)
-            self.traversable[i] = abs(self.nor[i, 2]) >= math.cos(self.max_slope)
+            self.traversable[i] = (
+                abs(self.nor[i, 2]) >= math.cos(self.max_slope) and len(self.edges[i]) >= 2
+            )
         for i in sorted(ring1):
             for j, e in self.edges[i].items():
                 e[0] = self._bits(i, j)

@@ -36,6 +36,12 @@ class ATCDTParams:
             whose shared region the scan rarely samples (floors seen at grazing
             angles) then die and the ``tra`` graph falls apart (mean ``tra`` degree
             2.0 instead of 4.3 on the obstacle-removal floor).
+        edge_age_win_fraction: the floor also grows with the winner's count M: an edge
+            survives while it was refreshed within the last max(min_edge_age_threshold,
+            fraction · M) wins of s1 (default 0.2). Ages count wins, so a map with few
+            nodes that each win thousands of times (DIABLO's solid-state AC1, whose
+            pattern repeats) loses every edge under a fixed floor: its largest ``tra``
+            component grows from 2 to 65 of 140 nodes with 0.2.
     """
 
     samples_per_frame: int = 4000
@@ -47,6 +53,7 @@ class ATCDTParams:
     contour_gap_deg: float = 135.0
     max_degree: int = 16
     min_edge_age_threshold: float = 40.0
+    edge_age_win_fraction: float = 0.2
 
     def __post_init__(self) -> None:
         check(self.samples_per_frame >= 1, "samples_per_frame", "must be >= 1")
@@ -59,3 +66,6 @@ class ATCDTParams:
         check(0.0 < self.contour_gap_deg < 360.0, "contour_gap_deg", "must be in (0, 360)")
         check(4 <= self.max_degree <= 64, "max_degree", "must be in [4, 64]")
         check(self.min_edge_age_threshold >= 0.0, "min_edge_age_threshold", "must be >= 0")
+        check(
+            0.0 <= self.edge_age_win_fraction <= 1.0, "edge_age_win_fraction", "must be in [0, 1]"
+        )

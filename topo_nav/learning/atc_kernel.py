@@ -11,9 +11,10 @@ Edge-age threshold (Toda & Masuyama, IEEE Access 2024, Eq. 9–10, SOINN+ style)
 
 Γ_del (all edges ever deleted by this rule) is kept as two running numbers in
 ``edge_stats`` = [count, sum of ages]; edges of s1 older than max(g_max,
-``min_age_threshold``, ``age_win_fraction`` · M_s1) lose every topology. (Once |Γ_del| ≫ |Γ|, g_max is the mean
-deleted age, a fixed point near where it started; the floor keeps edges whose lens
-between two nodes is sampled rarely, as on floors seen at grazing angles.)
+``min_age_threshold``, ``age_win_fraction`` · M_s1) lose every topology. (Once
+|Γ_del| ≫ |Γ|, g_max is the mean deleted age, a fixed point near where it started; the
+floor keeps edges whose lens between two nodes is sampled rarely, as on floors seen at
+grazing angles or under a repeating scan pattern.)
 Quartiles interpolate linearly between order statistics (numpy's default).
 """
 

@@ -66,6 +66,7 @@ class NodeSetup:
     start: tuple[float, float, float] | None = None
     map_path: Path | None = None
     save_path: Path | None = None
+    fleet_save_path: Path | None = None
     seed: int = 0
     tasks: bool = False
     params: ZenohNodeParams = field(default_factory=ZenohNodeParams)
@@ -345,6 +346,8 @@ class ZenohNode:
         if self.sim is not None:
             self._share(float(self.sim.time))
         self._save()
+        if self.setup.fleet_save_path is not None:
+            self.fleet.fleet().map.save(self.setup.fleet_save_path)
         final = self.status()
         self._put_json("status", final)
         return final

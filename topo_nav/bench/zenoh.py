@@ -401,6 +401,9 @@ def _plot(fig_data: dict[str, Any]) -> None:
         for rid, s in soak.items():
             ax[2].plot(range(1, len(s["rss_by_sim_minute_mb"]) + 1), s["rss_by_sim_minute_mb"],
                        marker="o", label=rid)  # fmt: skip
+        first = min(s["rss_first_minute_mb"] for s in soak.values())
+        ax[2].axhline(1.2 * first, color="tab:red", ls="--", label="+20 % bound")
+        ax[2].set_ylim(0.9 * first, 1.3 * first)
         ax[2].legend()
         ax[2].set(title="soak: resident size", xlabel="simulated minute", ylabel="MiB")
     else:

@@ -71,6 +71,9 @@ def zenoh(
     save: Annotated[
         Path | None, typer.Option("--save", help="Save the map here (periodically, atomically).")
     ] = None,
+    save_fleet: Annotated[
+        Path | None, typer.Option("--save-fleet", help="Save the fleet map here on exit.")
+    ] = None,
     params: Annotated[
         Path | None, typer.Option("--params", help="topo-nav run config (YAML).")
     ] = None,
@@ -124,6 +127,7 @@ def zenoh(
         start=_parse_start(start),
         map_path=map_in,
         save_path=save,
+        fleet_save_path=save_fleet,
         seed=seed,
         tasks=tasks,
         params=node_params,

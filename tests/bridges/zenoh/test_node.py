@@ -138,3 +138,58 @@ def test_two_sim_nodes_goal_api_sharing_and_clean_stop(
     final = json.loads(out_a)
     assert final["robot"] == "alpha" and final["nodes"] > 0
     assert TopoMap.load(saved).revision == final["revision"]  # saved on the way out
+
+
+def test_sigkilled_node_is_kept_and_its_restart_from_the_saved_map_converges(
+    router: Router, listener: Listener, tmp_path: Path
+) -> None:
+    """Real ``topo-nav zenoh --sim`` robots: bravo is SIGKILLed mid-stream, alpha keeps its
+    last map and marks it gone; bravo restarts from its (older) saved map; alpha's fleet
+    map ends equal to the merge of both robots' final saved maps."""
+    a_map, a_fleet, b_map = (
+        tmp_path / "a.topomap",
+        tmp_path / "a_fleet.topomap",
+        tmp_path / "b.topomap",
+    )
+    a = NodeProc("alpha", router, "--sim", "demo", "--rate", "2", "--save", str(a_map),
+                 "--save-fleet", str(a_fleet))  # fmt: skip
+    b = NodeProc("bravo", router, "--sim", "demo", "--start", "0,2,0", "--rate", "2",
+                 "--save", str(b_map))  # fmt: skip
+    b2 = None
+    try:
+
+        def bravo_at_alpha() -> dict[str, Any] | None:
+            st = listener.get("topo_nav/alpha/status")
+            return st["sharing"]["peers"].get("bravo") if st else None
+
+        wait_until(lambda: (p := bravo_at_alpha()) and p["alive"] and p["last_seq"] > 30, 90,
+                   "alpha to hear bravo")  # fmt: skip
+        assert b_map.exists()
+        b.proc.send_signal(signal.SIGKILL)
+        b.proc.wait(timeout=10)
+        gone = wait_until(lambda: (p := bravo_at_alpha()) and not p["alive"] and p, 20, "gone")
+        assert gone["nodes"] > 0 and gone["gone_events"] == 1  # its last map is kept
+        b2 = NodeProc("bravo", router, "--sim", "demo", "--start", "0,2,0", "--rate", "2",
+                      "--map", str(b_map), "--save", str(b_map), "--duration", "8",
+                      "--status-json", str(tmp_path / "b2.json"))  # fmt: skip
+        code, _, err = (
+            b2.stop(timeout=120) if b2.proc.wait(timeout=120) is not None else (1, "", "")
+        )
+        assert code == 0, err[-2000:]
+        final_b = json.loads((tmp_path / "b2.json").read_text())
+        wait_until(lambda: (p := bravo_at_alpha()) and p["epoch"] == final_b["sharing"]["epoch"]
+                   and p["last_seq"] == final_b["sharing"]["seq"], 30,
+                   "alpha to hear the restarted bravo's last delta")  # fmt: skip
+    finally:
+        code_a, out_a, err_a = a.stop()
+        if b.proc.poll() is None:
+            b.proc.kill()
+    assert code_a == 0, err_a[-2000:]
+    seen = json.loads(out_a)["sharing"]["peers"]["bravo"]
+    assert seen["restarts"] == 1 and seen["gone_events"] >= 1
+    from topo_nav.maps.merge import merge
+    from topo_nav.maps.nodeset import NodeSet
+
+    parts = [NodeSet.from_topomap(TopoMap.load(a_map), "alpha"),
+             NodeSet.from_topomap(TopoMap.load(b_map), "bravo")]  # fmt: skip
+    assert TopoMap.load(a_fleet) == merge(parts).map

@@ -18,7 +18,6 @@ import math
 import os
 import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +26,7 @@ import numpy as np
 
 from topo_nav.bridges.zenoh import keys
 from topo_nav.bridges.zenoh.fleet import FleetState
-from topo_nav.bridges.zenoh.goals import GoalRequestError, answer, parse_cancel, parse_goal
+from topo_nav.bridges.zenoh.goal_service import GoalService
 from topo_nav.bridges.zenoh.params import ZenohNodeParams
 from topo_nav.bridges.zenoh.sharing import MapSharing, RateLimitedLog
 from topo_nav.command import STOP, Command
@@ -42,7 +41,6 @@ if TYPE_CHECKING:
     from topo_nav.sim.world import World
 
 log = logging.getLogger("topo_nav.zenoh")
-MAX_HANDLES = 64
 
 
 def resident_mb() -> float:
@@ -125,16 +123,14 @@ class ZenohNode:
             for leaf in ("pose", "plan", "status")
         }
         goal_key = keys.robot_key(self.robot_id, "goal")
+        self.goals = GoalService(
+            navigator=self.navigator, frame_id=self.mapper.frame_id, can_drive=self.sim is not None
+        )
         self._queryables: list[Any] = [
-            session.declare_queryable(goal_key, self._on_goal),
-            session.declare_queryable(f"{goal_key}/cancel", self._on_cancel),
+            session.declare_queryable(goal_key, self.goals.on_goal),
+            session.declare_queryable(f"{goal_key}/cancel", self.goals.on_cancel),
         ]
         self._log = RateLimitedLog(log)
-        self._lock = threading.Lock()
-        self._handles: OrderedDict[int, GoalHandle] = OrderedDict()
-        self._next_goal = 1
-        self._external: GoalHandle | None = None
-        self.counts = {"goals": 0, "goals_refused": 0, "cancels": 0, "cancels_refused": 0}
         self._stop = threading.Event()
         self._plan_sent: Any = None
         self._task = 0
@@ -144,58 +140,6 @@ class ZenohNode:
         self.rss_first_minute = math.nan
         self.rss_by_minute: list[float] = []
         self.started = time.monotonic()
-
-    # ------------------------------------------------------------------ goal API
-    def _remember(self, handle: GoalHandle) -> int:
-        with self._lock:
-            gid = self._next_goal
-            self._next_goal += 1
-            self._handles[gid] = handle
-            while len(self._handles) > MAX_HANDLES:
-                self._handles.popitem(last=False)
-            return gid
-
-    def _on_goal(self, query: zenoh.Query) -> None:
-        from topo_nav.nav_goal import GoalStatus
-
-        self.counts["goals"] += 1
-        payload = query.payload.to_bytes() if query.payload is not None else None
-        try:
-            if self.sim is None:
-                raise GoalRequestError("no sensor source: run the node with --sim to navigate")
-            req = parse_goal(payload, frame_id=self.mapper.frame_id)
-            handle = self.navigator.go_to(req.as_array())
-            gid = self._remember(handle)
-            self._external = handle
-            if handle.status is GoalStatus.REJECTED:
-                result = handle.result
-                raise GoalRequestError(result.reason if result is not None else "rejected")
-            query.reply(query.key_expr, answer(True, gid, handle.status.value))
-        except GoalRequestError as exc:
-            self.counts["goals_refused"] += 1
-            self._log.warning("goal_refused", f"goal refused: {exc}")
-            query.reply(query.key_expr, answer(False, None, str(exc)))
-        except Exception as exc:  # keep serving whatever happens in one request
-            self.counts["goals_refused"] += 1
-            log.exception("goal request failed")
-            query.reply(query.key_expr, answer(False, None, f"internal error: {exc}"))
-
-    def _on_cancel(self, query: zenoh.Query) -> None:
-        self.counts["cancels"] += 1
-        payload = query.payload.to_bytes() if query.payload is not None else None
-        try:
-            gid = parse_cancel(payload)
-            with self._lock:
-                if gid is None:
-                    gid = next(reversed(self._handles), None)
-                handle = self._handles.get(gid) if gid is not None else None
-            if handle is None or handle.done:
-                raise GoalRequestError(f"cancel: no active goal with id {gid}")
-            handle.cancel()
-            query.reply(query.key_expr, answer(True, gid, "canceled"))
-        except GoalRequestError as exc:
-            self.counts["cancels_refused"] += 1
-            query.reply(query.key_expr, answer(False, None, str(exc)))
 
     # ------------------------------------------------------------------ outputs
     def _put_json(self, leaf: str, obj: dict[str, Any]) -> None:
@@ -215,8 +159,7 @@ class ZenohNode:
         if plan is None or plan is self._plan_sent:
             return
         self._plan_sent = plan
-        with self._lock:
-            gid = next((g for g, h in self._handles.items() if h is self.navigator.goal), None)
+        gid = self.goals.id_of(self.navigator.goal)
         doc = plan.to_dict() | {"goal_id": gid, "frame": self.mapper.frame_id}
         self._put_json("plan", json.loads(json.dumps(doc, default=float)))
 
@@ -226,8 +169,7 @@ class ZenohNode:
         goal: dict[str, Any] | None = None
         if handle is not None:
             fb, res = handle.feedback, handle.result
-            with self._lock:
-                gid = next((g for g, h in self._handles.items() if h is handle), None)
+            gid = self.goals.id_of(handle)
             goal = {
                 "id": gid,
                 "status": handle.status.value,
@@ -252,7 +194,7 @@ class ZenohNode:
             "fleet_nodes": len(self.fleet.fleet().map),
             "goal": goal,
             "tasks_reached": self.tasks_reached,
-            "counts": dict(self.counts),
+            "counts": dict(self.goals.counts),
             "sharing": self.sharing.status(),
             "rss_mb": round(resident_mb(), 2),
             "rss_first_minute_mb": _finite(self.rss_first_minute),
@@ -278,7 +220,8 @@ class ZenohNode:
         from topo_nav.nav_goal import GoalStatus
 
         tasks = self.sim.world.tasks
-        if not tasks or (self._external is not None and not self._external.done):
+        ext = self.goals.external
+        if not tasks or (ext is not None and not ext.done):
             return
         h = self._task_handle
         if h is not None and h.done:

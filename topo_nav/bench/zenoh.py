@@ -13,8 +13,8 @@ Figures (all measured in this run, between this process and child processes it s
 - ``soak`` (full runs only): two ``topo-nav zenoh --sim`` robots, 10 Hz deltas for 10
   simulated minutes, resident size per simulated minute.
 
-A PNG of the figures goes to ``out/bench/zenoh.png``. Run the child side with
-``python -m topo_nav.bench.zenoh --child …`` (this module starts it itself).
+A PNG of the figures goes to ``out/bench/zenoh.png``. The other side of each
+measurement runs in ``topo_nav.bench.zenoh_peers`` child processes started here.
 """
 
 from __future__ import annotations
@@ -24,14 +24,16 @@ import json
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-CHILD = [sys.executable, "-m", "topo_nav.bench.zenoh", "--child"]
+from topo_nav.bench.zenoh_peers import grid_map as _map
+from topo_nav.bench.zenoh_peers import touch as _touch
+
+CHILD = [sys.executable, "-m", "topo_nav.bench.zenoh_peers"]
 PNG = Path("out/bench/zenoh.png")
 
 
@@ -41,93 +43,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def _map(n: int, seed: int) -> Any:
-    from topo_nav.maps import TopoMap
-
-    rng = np.random.default_rng(seed)
-    m = TopoMap(cell_size=0.5, max_degree=8, capacity=2 * n)
-    side = int(np.ceil(np.sqrt(n)))
-    for i in range(n):
-        p = [0.5 * (i % side) + rng.normal(0, 0.05), 0.5 * (i // side), rng.normal(0, 0.01)]
-        m.add_node(p, traversable=True, wins=float(rng.integers(1, 30)), robot="tx")
-    ids = m.ids
-    for i in range(n - 1):
-        if (i + 1) % side:
-            m.add_edge(int(ids[i]), int(ids[i + 1]), ("pos", "tra"))
-    return m
-
-
-def _touch(m: Any, rng: np.random.Generator, k: int) -> None:
-    """Move ``k`` random nodes a little (one learner-like batch)."""
-    ids = m.ids
-    for nid in rng.choice(ids, min(k, len(ids)), replace=False):
-        m.move_node(int(nid), m.positions[m.rows_of(int(nid))[0]] + rng.normal(0, 0.01, 3))
-
-
-# ---------------------------------------------------------------------------- child
-
-
-def _child_receiver(endpoint: str, expect: int) -> None:
-    """Subscribe to tx's deltas, apply each to a replica, report per-delta latency."""
-    from topo_nav.bridges.zenoh import decode_delta, keys
-    from topo_nav.bridges.zenoh.session import make_config, open_session
-    from topo_nav.maps.replica import Replica
-
-    s = open_session(make_config(connect=[endpoint]))
-    rep = Replica(robot="tx")
-    lat, nodes, t_recv, nbytes = [], [], [], [0]
-    done = threading.Event()
-
-    def on(sample: Any) -> None:
-        raw = sample.payload.to_bytes()
-        d = decode_delta(raw)
-        rep.apply(d)
-        now = time.time()
-        lat.append(now - d.stamp)
-        nodes.append(len(d))
-        t_recv.append(now)
-        nbytes[0] += len(raw)
-        if len(lat) >= expect:
-            done.set()
-
-    sub = s.declare_subscriber(keys.delta("tx"), on)
-    print(json.dumps({"ready": True}), flush=True)
-    done.wait(120)
-    span = t_recv[-1] - t_recv[0] if len(t_recv) > 1 else float("nan")
-    print(json.dumps({"latency_s": lat, "nodes": nodes, "span_s": span, "bytes": nbytes[0]}))
-    sub.undeclare()
-    s.close()
-
-
-def _child_sharing(endpoint: str) -> None:
-    """A MapSharing peer 'bravo' with a small map; stdin: close | open | quit."""
-    from topo_nav.bridges.zenoh.fleet import FleetState
-    from topo_nav.bridges.zenoh.session import make_config, open_session
-    from topo_nav.bridges.zenoh.sharing import MapSharing
-
-    m = _map(300, seed=2)
-    for nid in m.ids:  # bravo's map lies beside tx's
-        m.move_node(int(nid), m.positions[m.rows_of(int(nid))[0]] + [0.0, 12.0, 0.0])
-    state = FleetState(robot="bravo", epoch=time.time_ns())
-    s = open_session(make_config(connect=[endpoint]))
-    sh = MapSharing(s, state, resync_period=0.2)
-    sh.publish(m)
-    print(json.dumps({"ready": True}), flush=True)
-    for line in sys.stdin:
-        cmd = line.strip()
-        if cmd == "close":
-            sh.close()
-            s.close()
-        elif cmd == "open":
-            s = open_session(make_config(connect=[endpoint]))
-            sh = MapSharing(s, state, resync_period=0.2)
-        elif cmd == "quit":
-            break
-        print(json.dumps({"done": cmd}), flush=True)
-    sh.close()
-    s.close()
 
 
 # ---------------------------------------------------------------------------- parent
@@ -441,14 +356,5 @@ def run(quick: bool) -> dict[str, Any]:
     return out
 
 
-def _main(argv: list[str]) -> None:
-    if argv[:2] == ["--child", "receive"]:
-        _child_receiver(argv[2], int(argv[3]))
-    elif argv[:2] == ["--child", "share"]:
-        _child_sharing(argv[2])
-    else:
-        print(json.dumps(run(quick="--quick" in argv), indent=2))
-
-
 if __name__ == "__main__":
-    _main(sys.argv[1:])
+    print(json.dumps(run(quick="--quick" in sys.argv), indent=2))

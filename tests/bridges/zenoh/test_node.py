@@ -193,3 +193,22 @@ def test_sigkilled_node_is_kept_and_its_restart_from_the_saved_map_converges(
     parts = [NodeSet.from_topomap(TopoMap.load(a_map), "alpha"),
              NodeSet.from_topomap(TopoMap.load(b_map), "bravo")]  # fmt: skip
     assert TopoMap.load(a_fleet) == merge(parts).map
+
+
+def test_without_sim_the_node_serves_its_saved_map_and_refuses_goals(
+    router: Router, tmp_path: Path
+) -> None:
+    from tests.maps.sharing_mapgen import random_history
+    from topo_nav.maps.nodeset import NodeSet
+
+    m = random_history(7, robot="solo", n_batches=10).map
+    m.save(tmp_path / "solo.topomap")
+    node = NodeProc("solo", router, "--map", str(tmp_path / "solo.topomap"))
+    try:
+        snap = wait_until(lambda: router.snapshot("solo", timeout=1.0), 60, "solo's snapshot")
+        assert snap.same_content(NodeSet.from_topomap(m, "solo"))
+        reply = ask(router, keys.robot_key("solo", "goal"), b'{"x": 1.0, "y": 1.0}')
+        assert reply["accepted"] is False and "--sim" in reply["reason"]
+    finally:
+        code, _, err = node.stop()
+    assert code == 0, err[-2000:]

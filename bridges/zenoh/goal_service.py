@@ -1,0 +1,107 @@
+"""The goal and cancel queryables of one robot: JSON in, ``Navigator`` goals, JSON out.
+
+Transport-agnostic: ``on_goal``/``on_cancel`` take anything shaped like a Zenoh query
+(``payload``, ``key_expr``, ``reply``). Every refusal is answered with its reason and
+counted; nothing raised by one request stops the service.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import OrderedDict
+from typing import TYPE_CHECKING, Any
+
+from topo_nav.bridges.zenoh.goals import GoalRequestError, answer, parse_cancel, parse_goal
+from topo_nav.bridges.zenoh.sharing import RateLimitedLog
+
+if TYPE_CHECKING:
+    from topo_nav.nav_goal import GoalHandle
+
+log = logging.getLogger("topo_nav.zenoh")
+MAX_HANDLES = 64  # goal ids remembered for cancel and status
+
+
+class GoalService:
+    """Goals for ``navigator`` (a ``topo_nav.navigator.Navigator``) in ``frame_id``.
+
+    Args:
+        can_drive: False when the node has no robot to move (no simulator): every goal
+            is refused with that reason.
+    """
+
+    def __init__(self, *, navigator: Any, frame_id: str, can_drive: bool) -> None:
+        self.navigator = navigator
+        self.frame_id = frame_id
+        self.can_drive = can_drive
+        self.counts = {"goals": 0, "goals_refused": 0, "cancels": 0, "cancels_refused": 0}
+        self.external: GoalHandle | None = None  # the last goal that came over Zenoh
+        self._handles: OrderedDict[int, GoalHandle] = OrderedDict()
+        self._next = 1
+        self._lock = threading.Lock()
+        self._log = RateLimitedLog(log)
+
+    def remember(self, handle: GoalHandle) -> int:
+        """A new goal id for ``handle`` (the oldest ids are forgotten past MAX_HANDLES)."""
+        with self._lock:
+            gid = self._next
+            self._next += 1
+            self._handles[gid] = handle
+            while len(self._handles) > MAX_HANDLES:
+                self._handles.popitem(last=False)
+            return gid
+
+    def id_of(self, handle: GoalHandle | None) -> int | None:
+        with self._lock:
+            return next((g for g, h in self._handles.items() if h is handle), None)
+
+    @staticmethod
+    def _payload(query: Any) -> bytes | None:
+        return query.payload.to_bytes() if query.payload is not None else None
+
+    def on_goal(self, query: Any) -> None:
+        from topo_nav.nav_goal import GoalStatus
+
+        self.counts["goals"] += 1
+        try:
+            if not self.can_drive:
+                raise GoalRequestError("no sensor source: run the node with --sim to navigate")
+            req = parse_goal(self._payload(query), frame_id=self.frame_id)
+            handle = self.navigator.go_to(req.as_array())
+            gid = self.remember(handle)
+            self.external = handle
+            if handle.status is GoalStatus.REJECTED:
+                result = handle.result
+                raise GoalRequestError(result.reason if result is not None else "rejected")
+            query.reply(query.key_expr, answer(True, gid, handle.status.value))
+        except GoalRequestError as exc:
+            self.counts["goals_refused"] += 1
+            self._log.warning("goal_refused", f"goal refused: {exc}")
+            query.reply(query.key_expr, answer(False, None, str(exc)))
+        except Exception as exc:  # keep serving whatever happens in one request
+            self.counts["goals_refused"] += 1
+            log.exception("goal request failed")
+            query.reply(query.key_expr, answer(False, None, f"internal error: {exc}"))
+
+    def on_cancel(self, query: Any) -> None:
+        self.counts["cancels"] += 1
+        try:
+            gid = parse_cancel(self._payload(query))
+            with self._lock:
+                if gid is None:
+                    gid = next(reversed(self._handles), None)
+                handle = self._handles.get(gid) if gid is not None else None
+            if handle is None or handle.done:
+                raise GoalRequestError(f"cancel: no active goal with id {gid}")
+            handle.cancel()
+            query.reply(query.key_expr, answer(True, gid, "canceled"))
+        except GoalRequestError as exc:
+            self.counts["cancels_refused"] += 1
+            query.reply(query.key_expr, answer(False, None, str(exc)))
+        except Exception as exc:
+            self.counts["cancels_refused"] += 1
+            log.exception("cancel request failed")
+            query.reply(query.key_expr, answer(False, None, f"internal error: {exc}"))
+
+
+__all__ = ["MAX_HANDLES", "GoalService"]

@@ -214,6 +214,11 @@ def plot(
         ax2.set_ylabel("attention nodes", fontsize=9)
         lines = ax.get_lines() + ax2.get_lines()
         ax.legend(lines, [str(ln.get_label()) for ln in lines], loc="upper left", fontsize=8)
+        ax.set_ylim(-1.0, 18.0)
+        if max(s["pitch_deg"], default=0.0) < 1.0:
+            ax.text(0.5, 0.55, "no attention node came within the trigger distance:\n"
+                    "the gaze stayed at the nominal pitch", transform=ax.transAxes,
+                    ha="center", fontsize=9, color="0.3")  # fmt: skip
     ax.set_xlabel("time (s)")
     ax.set_ylabel("body pitch (deg, + looks down)")
     ax.set_title("active gaze (recorded run)", fontsize=10)

@@ -23,7 +23,6 @@ flag itself is set by ``topo_nav.attention``.
 from __future__ import annotations
 
 import logging
-import math
 from typing import Any
 
 import numpy as np
@@ -230,9 +229,8 @@ class GNGDT:
         live = m.live_slots()
         if len(live) == 0:
             return
-        st = m.state
-        n_in, _ = grid.deviation_counts(st.pos[live], st.nor[live], self.params.r_pos, math.inf)
-        self._active[live[n_in > 0]] = 1
+        seen = grid.observed(m.state.pos[live], self.params.r_pos)
+        self._active[live[seen]] = 1
 
     def _refresh_geometry(self) -> None:
         st = self.map_.state

@@ -80,6 +80,14 @@ class XYGrid:
             c, n, float(r), float(th_dev),
         )  # fmt: skip
 
+    def observed(self, centres: NDArray[np.float64], r: float) -> NDArray[np.bool_]:
+        """(Q,) some point lies within ``r`` of centre i in xy (stops at the first)."""
+        c = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 3)
+        return _observed(
+            self.points, self.start, self.origin, self.cell, self.shape[0], self.shape[1],
+            c, float(r),
+        )  # fmt: skip
+
     def near_mask(self, centres: NDArray[np.float64], r: float) -> NDArray[np.bool_]:
         """(P,) over ``points`` (sorted order): within ``r`` (3-D distance) of any of
         ``centres`` (C, 3)."""
@@ -185,4 +193,37 @@ def _near_mask(
                 dz = pts[p, 2] - hz
                 if dx * dx + dy * dy + dz * dz < r2:
                     out[p] = True
+    return out
+
+
+@nb.njit(cache=True)
+def _observed(
+    pts: NDArray[np.float64],
+    start: NDArray[np.int64],
+    origin: NDArray[np.float64],
+    cell: float,
+    nx: int,
+    ny: int,
+    centres: NDArray[np.float64],
+    r: float,
+) -> NDArray[np.bool_]:
+    out = np.zeros(centres.shape[0], np.bool_)
+    r2 = r * r
+    for i in range(centres.shape[0]):
+        hx = centres[i, 0]
+        hy = centres[i, 1]
+        ax, bx = _cell_range(hx, r, origin[0], cell, nx)
+        ay, by = _cell_range(hy, r, origin[1], cell, ny)
+        if ax > bx or ay > by:
+            continue
+        for iy in range(ay, by + 1):
+            row = iy * nx
+            for p in range(start[row + ax], start[row + bx + 1]):
+                dx = pts[p, 0] - hx
+                dy = pts[p, 1] - hy
+                if dx * dx + dy * dy < r2:
+                    out[i] = True
+                    break
+            if out[i]:
+                break
     return out

@@ -29,9 +29,11 @@ class AttentionParams:
             Eq. 5 to the letter, which in an enclosed space flags every floor node
             beside a wall (Eq. 3 is xy-only). Default True.
         explain_tolerance: fraction of th_dev within which a *traversable* nearest node's
-            plane explains a point. 0 (the default): only non-traversable nodes explain,
-            so a node half pulled up onto an obstacle (a tilted plane a few cm up, still
-            traversable) does not end the relearning early.
+            plane explains a point. Default 0.5: below 1 so that a node half pulled up
+            onto an obstacle (a tilted plane a few cm up, still traversable) does not
+            end the relearning early; above 0 so that drivable 20–30 mm protrusions and
+            wall bases, once relearned, stop drawing relearning samples for ever
+            (0 grew the map by +53 % on attention-tiles).
         min_neighbours: only nodes with at least this many ``pos`` neighbours are
             evaluated: the plane of Eq. 1 is the PCA normal of the node's 1-ring, which
             three nearly collinear points (a ring of two) leave undetermined. Default 3.

@@ -83,19 +83,22 @@ def run(quick: bool) -> dict[str, Any]:
         assert fs is not None
         prepared.append(fs)
     ref = ReferenceGNGDT.from_learner(g, seed=1)
-    learn, ref_times = [], []
+    learn, ref_times, learn_cpu, ref_cpu = [], [], [], []
     for fs in prepared[:n_ref]:  # both learn the same samples from the same state
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         g.learn_prepared(fs)
         learn.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
+        learn_cpu.append(time.process_time() - c0)
+        t0, c0 = time.perf_counter(), time.process_time()
         ref.learn_prepared(fs)
         ref_times.append(time.perf_counter() - t0)
+        ref_cpu.append(time.process_time() - c0)
     same = _same(g, ref)
     for fs in prepared[n_ref:]:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         g.learn_prepared(fs)
         learn.append(time.perf_counter() - t0)
+        learn_cpu.append(time.process_time() - c0)
     full = []
     for f in _frames(rng, n_more, prepared[-1].stamp + 0.1):
         t0 = time.perf_counter()
@@ -108,14 +111,18 @@ def run(quick: bool) -> dict[str, Any]:
         "nodes": nodes,
         "nodes_after": len(g.map_),
         "frame_ms": frame_ms,
+        "frame_cpu_ms": _median_ms(learn_cpu),
         "partial_fit_ms": _median_ms(full),
         "reference_frame_ms": reference_ms,
+        "reference_frame_cpu_ms": _median_ms(ref_cpu),
         "speedup_vs_reference": round(reference_ms / frame_ms, 1),
         "same_result": same,
         "target_frame_ms": 10.0,
         "target_speedup": 40.0,
         "note": "frame_ms: the learning loop and the geometry pass (learn_prepared) of one "
-        "frame; partial_fit_ms adds sanitizing, windowing, bucketing and sampling",
+        "frame, wall clock; *_cpu_ms the CPU time of this process for the same (robust "
+        "when other jobs share the cores); partial_fit_ms adds sanitizing, windowing, "
+        "bucketing and sampling",
     }
 
 

@@ -8,6 +8,7 @@ ROOT = "topo_nav"
 FLEET_MAP = f"{ROOT}/fleet/map"
 ALL_DELTAS = f"{ROOT}/*/map/delta"
 ALL_ALIVE = f"{ROOT}/*/alive"
+ALL_STREAMS = f"{ROOT}/*/map/stream"
 
 
 def robot_key(robot: str, leaf: str) -> str:
@@ -25,6 +26,11 @@ def snapshot(robot: str) -> str:
     return robot_key(robot, "map")
 
 
+def stream(robot: str) -> str:
+    """Queryable answering the robot's stream position ``{"epoch", "seq", "revision"}``."""
+    return robot_key(robot, "map/stream")
+
+
 def alive(robot: str) -> str:
     return robot_key(robot, "alive")
 
@@ -38,6 +44,7 @@ def robot_of(key: str) -> str | None:
 __all__ = [
     "ALL_ALIVE",
     "ALL_DELTAS",
+    "ALL_STREAMS",
     "FLEET_MAP",
     "alive",
     "delta",

@@ -298,7 +298,7 @@ class ZenohNode:
     def close(self) -> None:
         """Undeclare everything this node declared (the session stays open)."""
         self.navigator.close()
-        self.sharing.close()
+        self.sharing.close(flush=True)  # the last deltas must reach the peers
         for entity in (*self._queryables, *self._pub.values()):
             try:
                 entity.undeclare()

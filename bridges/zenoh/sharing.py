@@ -19,6 +19,7 @@ callback can take the node down.
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import time
@@ -91,6 +92,7 @@ class MapSharing:
             ),
             session.declare_queryable(keys.snapshot(self.robot), self._on_snapshot_query),
             session.declare_queryable(keys.FLEET_MAP, self._on_fleet_query),
+            session.declare_queryable(keys.stream(self.robot), self._on_stream_query),
         ]
         self._token = session.liveliness().declare_token(keys.alive(self.robot))
         self._worker = threading.Thread(
@@ -161,6 +163,34 @@ class MapSharing:
         except Exception as exc:
             log.exception("snapshot query failed: %s", exc)
 
+    def _on_stream_query(self, query: zenoh.Query) -> None:
+        st = self.state
+        doc = {
+            "robot": self.robot,
+            "epoch": st.epoch,
+            "seq": st.own_seq,
+            "revision": st.own_revision,
+        }
+        try:
+            query.reply(keys.stream(self.robot), json.dumps(doc).encode())
+        except Exception as exc:
+            log.debug("stream query: %s", exc)
+
+    def flush(self, timeout: float = 2.0) -> int:
+        """Wait until the deltas put so far reached every peer; returns how many answered.
+
+        A query travels behind this session's earlier puts on the same links, so a peer's
+        answer to ``topo_nav/*/map/stream`` proves it received them (closing a session
+        right after a put could otherwise drop what is still queued).
+        """
+        try:
+            own = keys.stream(self.robot)
+            replies = self.session.get(keys.ALL_STREAMS, timeout=timeout)
+            return sum(1 for r in replies if r.ok is not None and str(r.ok.key_expr) != own)
+        except Exception as exc:
+            log.debug("flush: %s", exc)
+            return 0
+
     def _on_fleet_query(self, query: zenoh.Query) -> None:
         try:
             wanted = query.parameters.get("robot")
@@ -208,8 +238,12 @@ class MapSharing:
                     self._last_try[robot] = time.monotonic()
 
     # ------------------------------------------------------------------ teardown
-    def close(self) -> None:
-        """Undeclare everything (the session stays open; the state is kept)."""
+    def close(self, *, flush: bool = False) -> None:
+        """Undeclare everything (the session stays open; the state is kept).
+
+        ``flush`` first waits for the peers to have received every delta put so far."""
+        if flush:
+            self.flush()
         self._stop.set()
         self._wake.set()
         self._worker.join(timeout=self.snapshot_timeout + 1.0)

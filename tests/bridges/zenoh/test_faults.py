@@ -106,3 +106,33 @@ def test_partition_heals_with_no_node_lost(
     # … and were made good by a snapshot fetched when bravo came back
     assert a.cmd("status")["peers"]["bravo"]["snapshots"] > snaps_before
     print(f"heal convergence {heal_s:.2f} s")
+
+
+def test_a_seq_gap_on_the_wire_triggers_a_snapshot_query(
+    router: Router, peers: Callable[..., Peer]
+) -> None:
+    """A robot 'ghost' (played by the test) sends deltas 1 and 4: the peer sees the gap
+    and queries ghost's snapshot, which repairs what deltas 2 and 3 carried."""
+    a = peers("alpha", seed=51)
+    a.cmd("step 2")
+    h = random_history(13, robot="ghost", n_batches=4)
+    asked = threading.Event()
+
+    def serve_snapshot(query: zenoh.Query) -> None:
+        asked.set()
+        query.reply(keys.snapshot("ghost"), encode_delta(h.snapshot()))
+
+    q = router.session.declare_queryable(keys.snapshot("ghost"), serve_snapshot)
+    try:
+        router.session.put(keys.delta("ghost"), encode_delta(h.deltas[0]))
+        wait_until(lambda: "ghost" in a.cmd("status")["peers"], 10, "alpha to hear ghost")
+        assert not asked.is_set()
+        router.session.put(keys.delta("ghost"), encode_delta(h.deltas[3]))  # 2, 3 lost
+        assert asked.wait(10), "the gap did not trigger a snapshot query"
+        want = len(h.map)
+        st = wait_until(
+            lambda: (p := a.cmd("status")["peers"]["ghost"])["snapshots"] >= 1 and p, 10, "resync"
+        )
+        assert st["gaps"] == 1 and st["nodes"] == want and not st["resync_pending"]
+    finally:
+        q.undeclare()

@@ -115,10 +115,16 @@ class GraphPlanner:
             first_mile=self.params.first_mile_radius,
             clearance=self.clearance,
         )
-        dst, subgoal = snap_goal(
-            g, g_req, start_nodes, self.params.snap_radius, self.clearance, explore=explore
-        )
         node_mask, edge_mask = self._masks(g, blocked_edges, blocked_nodes, start_nodes.nodes)
+        dst, subgoal = snap_goal(
+            g,
+            g_req,
+            start_nodes,
+            self.params.snap_radius,
+            self.clearance,
+            explore=explore,
+            exclude=node_mask,
+        )
         hit = np.flatnonzero(start_nodes.nodes == dst)
         if len(hit):
             path, cost = np.array([dst], np.int64), float(start_nodes.costs[hit[0]])

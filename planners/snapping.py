@@ -68,14 +68,17 @@ def _pick(g: TraversableGraph, req: PoseRequest, idx: NDArray[np.int64]) -> int:
 def _segment_clear(
     g: TraversableGraph, a: NDArray[np.float64], b: NDArray[np.float64], clearance: float
 ) -> bool:
-    """True when the xy segment a→b stays ``clearance`` away from every obstacle node."""
+    """True when the xy segment a→b keeps ``clearance`` from every obstacle node. An
+    obstacle already closer than that to the start a (the robot stands there, next to a
+    wall) only has to be kept no nearer than it is."""
     obst = g.obstacle_xy
     if len(obst) == 0 or clearance <= 0.0:
         return True
     ab = b - a
     t = np.clip((obst - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0)
     d = np.hypot(*(obst - (a + t[:, None] * ab)).T)
-    return bool(np.min(d) >= clearance)
+    need = np.minimum(clearance, np.hypot(*(obst - a).T) - 1e-6)
+    return bool(np.all(d >= need))
 
 
 @dataclass(frozen=True)
@@ -139,6 +142,7 @@ def snap_goal(
     clearance: float,
     *,
     explore: bool = False,
+    exclude: NDArray[np.bool_] | None = None,
 ) -> tuple[int, bool]:
     """(graph index, is_subgoal) of the goal.
 
@@ -148,13 +152,18 @@ def snap_goal(
        ``explore``, the sub-goal of 4: the map may just have a gap).
     4. Else the goal is in unknown space: the sub-goal, the contour node of a start
        component nearest to the goal in xy.
+
+    Nodes flagged in ``exclude`` (graph-index mask: blocked, visited frontiers) are
+    never chosen.
     """
     comps = np.unique(g.component[start.nodes])
-    if req.z is None:  # fast path: the nearest node, when a start reaches it
+    if req.z is None and exclude is None:  # fast path: the nearest node, when reachable
         d1, i1 = g.tree().query(req.xy)  # type: ignore[attr-defined]
         if d1 <= radius and g.component[i1] in comps:
             return int(i1), False
     idx, _ = _candidates(g, req, radius)
+    if exclude is not None:
+        idx = idx[~exclude[idx]]
     same = idx[np.isin(g.component[idx], comps)]
     if len(same):
         return _pick(g, req, same), False
@@ -167,7 +176,12 @@ def snap_goal(
             )
     if len(idx) and not explore:
         raise NoPathFound(f"{where} is on the map but not reachable from the start")
-    members = np.flatnonzero(np.isin(g.component, comps))
+    member_mask = np.isin(g.component, comps)
+    if exclude is not None:
+        member_mask &= ~exclude
+    members = np.flatnonzero(member_mask)
+    if len(members) == 0:
+        raise NoPathFound(f"{where}: every reachable frontier node is excluded")
     frontier = members[g.contour[members]]
     pool = frontier if len(frontier) else members
     d = np.hypot(*(g.pos[pool, :2] - req.xy).T)

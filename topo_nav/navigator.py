@@ -133,6 +133,7 @@ class Navigator:
         self._last_plan_stamp = -math.inf
         self._stall_since: float | None = None
         self._blocked: dict[tuple[int, int], float] = {}
+        self._visited: set[int] = set()  # sub-goal nodes reached while exploring
 
     # ------------------------------------------------------------------ public API
     @property
@@ -238,7 +239,12 @@ class Navigator:
         now = self._stamp
         blocked = frozenset(e for e, until in self._blocked.items() if until > now)
         return self.planner.plan(
-            self.mapper.map_, self._pose4, h.goal, blocked_edges=blocked or None, explore=True
+            self.mapper.map_,
+            self._pose4,
+            h.goal,
+            blocked_edges=blocked or None,
+            blocked_nodes=frozenset(self._visited) or None,
+            explore=True,
         )
 
     def _adopt(self, plan: Plan, *, initial: bool = False) -> None:
@@ -251,6 +257,8 @@ class Navigator:
         self._progress = 0
         self._last_plan_stamp = self._stamp
         self._stall_since = None
+        if not plan.subgoal:
+            self._visited.clear()  # the goal is known: frontiers no longer matter
         if not initial:
             self._replans += 1
 
@@ -348,6 +356,23 @@ class Navigator:
             self.counts["vetoes"] += 1
         return new
 
+    def _next_frontier(self) -> bool:
+        """At a sub-goal: mark it visited and head for the next frontier (frontier
+        exploration, greedy on the distance to the goal); True when there is one."""
+        assert self.plan is not None
+        end = int(self.plan.node_ids[-1])
+        if end in self._visited:
+            return False
+        self._visited.add(end)
+        try:
+            new = self._make_plan()
+        except PlanningError:
+            return False
+        if new.subgoal and int(new.node_ids[-1]) in self._visited:
+            return False
+        self._adopt(new)
+        return True
+
     def _update_progress(self, x: float, y: float) -> None:
         assert self.plan is not None
         pos = self.plan.positions[:, :2]
@@ -397,7 +422,9 @@ class Navigator:
         end = self.follower.path[-1]
         if self.plan.subgoal and math.hypot(end[0] - x, end[1] - y) <= self.params.goal_tolerance:
             cmd = STOP
-            if self._stall_since is None:
+            if self._next_frontier():
+                cmd = self.follower.command(x, y, yaw)
+            elif self._stall_since is None:
                 self._stall_since = stamp
             elif stamp - self._stall_since >= self.params.stall_s:
                 reason = (

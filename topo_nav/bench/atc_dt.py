@@ -8,7 +8,8 @@ one corner of the lattice, present in every map — are then learned with
 plain-numpy linear-scan reference (``atc_reference``) learns the same samples from the
 same 1 000- and 10 000-node maps in the same process.
 
-Figures: ``ns_per_sample`` {"1000": …, …}, ``learn_ns_per_sample`` (loop only),
+Figures (best frame of 12; ``median_ns_per_sample`` too): ``ns_per_sample``
+{"1000": …, …}, ``learn_ns_per_sample`` (loop only),
 ``reference_ns_per_sample`` {"1000", "10000"}, ``scaling_1000000_vs_1000`` (target
 <= 1.5) and ``speedup_vs_reference`` {"1000", "10000"} (target >= 100 at 10 000).
 """
@@ -91,19 +92,35 @@ def local_frames(n_frames: int, n_points: int = 20_000, seed: int = 1) -> list[F
     return frames
 
 
-def _time_atc(m: TopoMap, frames: list[Frame], params: ATCDTParams) -> tuple[float, float]:
-    """(total, learning-loop) ns per sample of partial_fit over ``frames`` (first = warm-up)."""
-    atc = ATCDT(params, load_profile("crawler"), seed=3, map_=m)
-    atc.partial_fit(frames[0])
-    total = 0.0
-    learn = 0.0
+def _learners(sizes: tuple[int, ...], frames: list[Frame], params: ATCDTParams) -> dict[int, ATCDT]:
+    """One learner per map size, each warmed up on ``frames[0]`` (compilation)."""
+    out = {}
+    for n in sizes:
+        atc = ATCDT(params, load_profile("crawler"), seed=3, map_=lattice_map(n))
+        atc.partial_fit(frames[0])
+        out[n] = atc
+    return out
+
+
+def _time_rounds(
+    learners: dict[int, ATCDT], frames: list[Frame], params: ATCDTParams
+) -> tuple[dict[int, float], dict[int, float], dict[int, float]]:
+    """Best-of (total, learning-loop) ns per sample over ``frames[1:]``, and the
+    medians; the sizes take turns frame by frame, so a burst of load on the machine
+    hits them all alike, and the best frame is the cost without the other tenants."""
+    total: dict[int, list[float]] = {n: [] for n in learners}
+    learn: dict[int, list[float]] = {n: [] for n in learners}
     for f in frames[1:]:
-        t0 = time.perf_counter()
-        atc.partial_fit(f)
-        total += time.perf_counter() - t0
-        learn += atc.timings_ms_["learn"] / 1e3
-    n = params.samples_per_frame * (len(frames) - 1)
-    return 1e9 * total / n, 1e9 * learn / n
+        for n, atc in learners.items():
+            t0 = time.perf_counter()
+            atc.partial_fit(f)
+            total[n].append(1e9 * (time.perf_counter() - t0) / params.samples_per_frame)
+            learn[n].append(1e6 * atc.timings_ms_["learn"] / params.samples_per_frame)
+    return (
+        {n: float(np.min(v)) for n, v in total.items()},
+        {n: float(np.min(v)) for n, v in learn.items()},
+        {n: float(np.median(v)) for n, v in total.items()},
+    )
 
 
 def _time_reference(m: TopoMap, frames: list[Frame], n_samples: int, params: ATCDTParams) -> float:
@@ -120,6 +137,9 @@ def _time_reference(m: TopoMap, frames: list[Frame], n_samples: int, params: ATC
         edge_age_win_fraction=params.edge_age_win_fraction,
     )
     rng = np.random.default_rng(3)
+    # the first frame as the learner's warm-up (the wall's nodes appear), then time one
+    warm = frames[0].points.astype(np.float64)
+    ref.fit_samples(warm, rng.integers(0, len(warm), n_samples))
     pts = frames[1].points.astype(np.float64)
     idx = rng.integers(0, len(pts), n_samples)
     t0 = time.perf_counter()
@@ -130,26 +150,26 @@ def _time_reference(m: TopoMap, frames: list[Frame], n_samples: int, params: ATC
 def run(quick: bool = False) -> dict[str, Any]:
     params = ATCDTParams()
     sizes = QUICK_SIZES if quick else SIZES
-    frames = local_frames(3 if quick else 6)
-    ns: dict[str, float] = {}
-    learn_ns: dict[str, float] = {}
+    frames = local_frames(4 if quick else 13)
     ref_ns: dict[str, float] = {}
-    for n in sizes:
+    for n in (1_000, 10_000):
         m = lattice_map(n)
-        if n in (1_000, 10_000):
-            # one whole frame (λ samples and its geometry refresh), as for the learner
-            ref_ns[str(n)] = round(_time_reference(m, frames, params.samples_per_frame, params), 1)
-        total, learn = _time_atc(m, frames, params)
-        ns[str(n)] = round(total, 1)
-        learn_ns[str(n)] = round(learn, 1)
-        del m
+        # one whole frame (λ samples and its geometry refresh), as for the learner;
+        # best of three, as the learner's figure is a best-of too
+        ref_ns[str(n)] = round(
+            min(_time_reference(m, frames, params.samples_per_frame, params) for _ in range(3)), 1
+        )
+    total, learn, median = _time_rounds(_learners(sizes, frames, params), frames, params)
+    ns = {str(n): round(v, 1) for n, v in total.items()}
     out: dict[str, Any] = {
         "ns_per_sample": ns,
-        "learn_ns_per_sample": learn_ns,
+        "learn_ns_per_sample": {str(n): round(v, 1) for n, v in learn.items()},
+        "median_ns_per_sample": {str(n): round(v, 1) for n, v in median.items()},
         "reference_ns_per_sample": ref_ns,
         "speedup_vs_reference": {k: round(ref_ns[k] / ns[k], 1) for k in ref_ns},
         "samples_per_frame": params.samples_per_frame,
         "points_per_frame": len(frames[0]),
+        "frames_timed": len(frames) - 1,
     }
     if "1000000" in ns:
         out["scaling_1000000_vs_1000"] = round(ns["1000000"] / ns["1000"], 3)

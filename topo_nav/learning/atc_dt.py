@@ -89,6 +89,7 @@ class ATCDT:
             [float(state.get("deleted_edges", 0.0)), float(state.get("deleted_age_sum", 0.0))]
         )
         self._mark = np.full(self.map_.capacity, -1, np.int64)
+        self._touched_buf = np.empty(self.map_.capacity, np.int64)
         self.n_samples_seen_ = 0
         self.n_frames_seen_ = 0
         self.touched_: NDArray[np.int64] = np.zeros(0, np.int64)
@@ -152,7 +153,8 @@ class ATCDT:
             grown = np.full(m.capacity, -1, np.int64)
             grown[: len(self._mark)] = self._mark
             self._mark = grown
-        touched = np.empty(m.capacity, np.int64)
+            self._touched_buf = np.empty(m.capacity, np.int64)
+        touched = self._touched_buf  # each slot at most once per fit: capacity suffices
         robot = m.robot_index(robot_id if robot_id is not None else self.robot_id)
         n_t, n_added = fit_frame(
             m.state,

@@ -63,17 +63,12 @@ def _col(nbr: NDArray[np.int32], a: int, b: int) -> int:
     return -1
 
 
-@nb.njit(cache=True, inline="always")
-def _move(st: S.MapState, s: int, x: float, y: float, z: float) -> None:
-    """``state.move_node`` with the grid re-filed only when the cell changes (the hot
-    path stays inside this function: a call taking the whole state costs ~100 ns)."""
-    st.pos[s, 0] = x
-    st.pos[s, 1] = y
-    st.pos[s, 2] = z
-    ix, iy, iz = S.cell_of(st.cell[0], x, y, z)
-    j = st.g_cell[s]
-    if j < 0 or st.g_keys[j] != S.pack(ix, iy, iz):
-        S.grid_update(st, s)
+@nb.njit(cache=True)
+def _refile(st: S.MapState, s: int) -> None:
+    """Re-file slot ``s`` in the hash grid after it changed cell (rare: nodes move by
+    1/(10·M) of an input's offset). Kept out of line: the per-sample loop checks the
+    cell itself, and an inlined call taking the whole state costs ~100 ns a move."""
+    S.grid_update(st, s)
 
 
 @nb.njit(cache=True, inline="always")
@@ -172,7 +167,7 @@ def edge_age_threshold(ages: NDArray[np.float64], n: int, edge_stats: NDArray[np
     return (edge_stats[E_DEL_AGE_SUM] / n_del) * w + g_thr * (1.0 - w)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _evicted_by_new_edge(st: S.MapState, a: int) -> int:
     """Neighbour that ``set_edge`` would drop from a full row ``a`` (-1 if it has room);
     mirrors ``state._free_col`` (the first column of maximal age)."""
@@ -218,7 +213,8 @@ def fit_frame(
     ages = np.empty(kmax)
     best = np.empty(2)
     bslot = np.empty(2, np.int64)
-    use_grid = vigilance <= st.cell[0]
+    cell = st.cell[0]
+    use_grid = vigilance <= cell
     n_t = 0
     n_added = 0
     for t in range(idx.shape[0]):
@@ -247,13 +243,12 @@ def fit_frame(
         close2 = s2 >= 0 and d2 < vig2
         # Step 4: winner, then (when s2 is close too) s1's position neighbours
         m1 = st.wins[s1]
-        _move(
-            st,
-            s1,
-            st.pos[s1, 0] + (vx - st.pos[s1, 0]) / (winner_divisor * m1),
-            st.pos[s1, 1] + (vy - st.pos[s1, 1]) / (winner_divisor * m1),
-            st.pos[s1, 2] + (vz - st.pos[s1, 2]) / (winner_divisor * m1),
-        )
+        st.pos[s1, 0] = st.pos[s1, 0] + (vx - st.pos[s1, 0]) / (winner_divisor * m1)
+        st.pos[s1, 1] = st.pos[s1, 1] + (vy - st.pos[s1, 1]) / (winner_divisor * m1)
+        st.pos[s1, 2] = st.pos[s1, 2] + (vz - st.pos[s1, 2]) / (winner_divisor * m1)
+        ix, iy, iz = S.cell_of(cell, st.pos[s1, 0], st.pos[s1, 1], st.pos[s1, 2])
+        if st.g_keys[st.g_cell[s1]] != S.pack(ix, iy, iz):
+            _refile(st, s1)
         st.wins[s1] = m1 + 1.0
         n_t = _touch(st, s1, mark, mark_val, touched, n_t, stamp, robot)
         if close2:
@@ -262,13 +257,12 @@ def fit_frame(
                 if j < 0 or (st.emask[s1, k] & S.POS) == 0:
                     continue
                 mj = st.wins[j]
-                _move(
-                    st,
-                    j,
-                    st.pos[j, 0] + (vx - st.pos[j, 0]) / (neighbour_divisor * mj),
-                    st.pos[j, 1] + (vy - st.pos[j, 1]) / (neighbour_divisor * mj),
-                    st.pos[j, 2] + (vz - st.pos[j, 2]) / (neighbour_divisor * mj),
-                )
+                st.pos[j, 0] = st.pos[j, 0] + (vx - st.pos[j, 0]) / (neighbour_divisor * mj)
+                st.pos[j, 1] = st.pos[j, 1] + (vy - st.pos[j, 1]) / (neighbour_divisor * mj)
+                st.pos[j, 2] = st.pos[j, 2] + (vz - st.pos[j, 2]) / (neighbour_divisor * mj)
+                ix, iy, iz = S.cell_of(cell, st.pos[j, 0], st.pos[j, 1], st.pos[j, 2])
+                if st.g_keys[st.g_cell[j]] != S.pack(ix, iy, iz):
+                    _refile(st, j)
                 n_t = _touch(st, j, mark, mark_val, touched, n_t, stamp, robot)
         # Step 5: age s1's position edges, then create / refresh s1–s2
         for k in range(kmax):

@@ -115,7 +115,9 @@ class GraphPlanner:
             first_mile=self.params.first_mile_radius,
             clearance=self.clearance,
         )
-        node_mask, edge_mask = self._masks(g, blocked_edges, blocked_nodes, start_nodes.nodes)
+        node_mask, edge_mask, exclude = self._masks(
+            g, blocked_edges, blocked_nodes, start_nodes.nodes
+        )
         dst, subgoal = snap_goal(
             g,
             g_req,
@@ -123,7 +125,8 @@ class GraphPlanner:
             self.params.snap_radius,
             self.clearance,
             explore=explore,
-            exclude=node_mask,
+            exclude=exclude,
+            open_frontier=self.params.open_frontier,
         )
         hit = np.flatnonzero(start_nodes.nodes == dst)
         if len(hit):
@@ -148,14 +151,19 @@ class GraphPlanner:
         blocked_edges: frozenset[tuple[int, int]] | None,
         blocked_nodes: frozenset[int] | None,
         srcs: NDArray[np.int64],
-    ) -> tuple[NDArray[np.bool_] | None, NDArray[np.bool_] | None]:
-        node_mask = edge_mask = None
+    ) -> tuple[NDArray[np.bool_] | None, NDArray[np.bool_] | None, NDArray[np.bool_] | None]:
+        """(node mask of the search, edge mask of the search, goal exclusion mask): a
+        blocked start node stays searchable (the robot stands on it) but is never the
+        goal or sub-goal."""
+        node_mask = edge_mask = exclude = None
         if blocked_nodes:
             gi = g.index_of_ids(np.fromiter(blocked_nodes, np.int64, len(blocked_nodes)))
-            gi = gi[(gi >= 0) & ~np.isin(gi, srcs)]  # the robot stands on its start node
+            gi = gi[gi >= 0]
             if len(gi):
-                node_mask = np.zeros(g.n_nodes, np.bool_)
-                node_mask[gi] = True
+                exclude = np.zeros(g.n_nodes, np.bool_)
+                exclude[gi] = True
+                node_mask = exclude.copy()
+                node_mask[srcs] = False
         if blocked_edges:
             pairs = np.array(sorted(blocked_edges), np.int64).reshape(-1, 2)
             gu, gv = g.index_of_ids(pairs[:, 0]), g.index_of_ids(pairs[:, 1])
@@ -168,7 +176,7 @@ class GraphPlanner:
             if entries:
                 edge_mask = np.zeros(len(g.indices), np.bool_)
                 edge_mask[entries] = True
-        return node_mask, edge_mask
+        return node_mask, edge_mask, exclude
 
     def _search(
         self,

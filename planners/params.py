@@ -41,6 +41,9 @@ class PlannerParams:
         default 6) whose segment keeps the clearance from every obstacle node; 0 turns
         it off. The robot stands on ground it cannot see: a LiDAR on top of the body
         (Mid-360: −7° lowest beam at 0.65 m) first sees the floor ≈ 5 m away.
+    open_frontier: a sub-goal is preferably a contour node at least this far (m, default
+        1.0) from every obstacle node, i.e. one that borders unknown space rather than
+        the face of an obstacle; 0 takes the nearest contour node of any kind.
     grid_resolution: cell edge (m, default 0.05) of the clearance grid the ``ompl``
         planner smooths against.
     smoothing_margin: the smoothed path keeps ``clearance`` plus this (m, default 0.15)
@@ -59,6 +62,7 @@ class PlannerParams:
     timeout_s: float = 2.0
     snap_radius: float = 1.0
     first_mile_radius: float = 6.0
+    open_frontier: float = 1.0
     grid_resolution: float = 0.05
     smoothing_margin: float = 0.15
     support_radius: float = 0.35
@@ -89,6 +93,11 @@ class PlannerParams:
         _check(
             math.isfinite(self.first_mile_radius) and self.first_mile_radius >= 0.0,
             "first_mile_radius",
+            "must be >= 0",
+        )
+        _check(
+            math.isfinite(self.open_frontier) and self.open_frontier >= 0.0,
+            "open_frontier",
             "must be >= 0",
         )
         _check(self.grid_resolution > 0.0, "grid_resolution", "must be > 0")

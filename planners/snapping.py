@@ -143,6 +143,7 @@ def snap_goal(
     *,
     explore: bool = False,
     exclude: NDArray[np.bool_] | None = None,
+    open_frontier: float = 0.0,
 ) -> tuple[int, bool]:
     """(graph index, is_subgoal) of the goal.
 
@@ -154,7 +155,8 @@ def snap_goal(
        component nearest to the goal in xy.
 
     Nodes flagged in ``exclude`` (graph-index mask: blocked, visited frontiers) are
-    never chosen.
+    never chosen. With ``open_frontier`` > 0, sub-goal candidates at least that far (m)
+    from every obstacle node are preferred when there are any.
     """
     comps = np.unique(g.component[start.nodes])
     if req.z is None and exclude is None:  # fast path: the nearest node, when reachable
@@ -184,5 +186,13 @@ def snap_goal(
         raise NoPathFound(f"{where}: every reachable frontier node is excluded")
     frontier = members[g.contour[members]]
     pool = frontier if len(frontier) else members
+    if open_frontier > 0.0 and len(pool) and len(g.obstacle_xy):
+        # prefer contour nodes that border unknown space over those that border an
+        # obstacle (the face of a box is a contour, not a way on)
+        from scipy.spatial import cKDTree
+
+        d_obst, _ = cKDTree(g.obstacle_xy).query(g.pos[pool, :2])
+        far = pool[d_obst >= open_frontier]
+        pool = far if len(far) else pool
     d = np.hypot(*(g.pos[pool, :2] - req.xy).T)
     return int(pool[int(np.argmin(d))]), True

@@ -361,7 +361,7 @@ class Navigator:
         exploration, greedy on the distance to the goal); True when there is one."""
         assert self.plan is not None
         end = int(self.plan.node_ids[-1])
-        if end in self._visited:
+        if end in self._visited or len(self._visited) >= self.params.max_frontiers:
             return False
         self._visited.add(end)
         try:

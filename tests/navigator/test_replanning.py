@@ -125,7 +125,7 @@ def test_a_goal_cut_off_by_a_map_change_aborts_with_its_reason(crawler: RobotPro
     rig.source.publish()
     assert h.status is GoalStatus.ACTIVE and rig.nav.plan is not None
     assert rig.nav.plan.subgoal  # heads for the frontier nearest the goal
-    rig.drive(h, max_s=40.0)
+    rig.drive(h, max_s=120.0)  # visits max_frontiers frontiers, then gives up
     assert h.status is GoalStatus.ABORTED
     assert "no frontier" in h.result.reason  # type: ignore[union-attr]
     assert rig.robot.x < 3.0 - 0.3  # it never crossed the wall

@@ -28,6 +28,8 @@ class NavigatorParams:
         through the sub-goal.
     stall_s: at a sub-goal, with the goal still unknown and no better sub-goal for this
         long (s, default 3), the goal aborts ("no frontier leads closer").
+    max_frontiers: a goal in unknown space aborts ("no frontier leads closer") after this
+        many sub-goals were reached without the goal becoming known (default 10).
     local_horizon: local obstacles veto global edges within this path length ahead of
         the robot (m, default 3).
     local_block_s: a vetoed edge stays blocked this long (s, default 10).
@@ -44,6 +46,7 @@ class NavigatorParams:
     replan_gain_rel: float = 0.05
     explore_radius: float = 10.0
     stall_s: float = 3.0
+    max_frontiers: int = 10
     local_horizon: float = 3.0
     local_block_s: float = 10.0
 
@@ -59,5 +62,6 @@ class NavigatorParams:
         check(0.0 <= self.replan_gain_rel < 1.0, "replan_gain_rel", "must be in [0, 1)")
         check(self.explore_radius > 0.0, "explore_radius", "must be > 0")
         check(self.stall_s > 0.0, "stall_s", "must be > 0")
+        check(self.max_frontiers >= 0, "max_frontiers", "must be >= 0")
         check(self.local_horizon > 0.0, "local_horizon", "must be > 0")
         check(self.local_block_s > 0.0, "local_block_s", "must be > 0")

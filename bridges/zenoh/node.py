@@ -158,8 +158,10 @@ class ZenohNode:
         plan = self.navigator.plan
         if plan is None or plan is self._plan_sent:
             return
-        self._plan_sent = plan
         gid = self.goals.id_of(self.navigator.goal)
+        if gid is None:
+            return  # go_to returned but its id is not registered yet: next frame
+        self._plan_sent = plan
         doc = plan.to_dict() | {"goal_id": gid, "frame": self.mapper.frame_id}
         self._put_json("plan", json.loads(json.dumps(doc, default=float)))
 
@@ -234,6 +236,7 @@ class ZenohNode:
             self._task_handle = h = None
         if h is None and now >= self._task_wait_until:
             self._task_handle = self.navigator.go_to(tasks[self._task].goal)
+            self.goals.remember(self._task_handle)
 
     def run(self) -> dict[str, Any]:
         """Run until ``stop()`` or ``params.duration``; returns the final status."""

@@ -39,15 +39,23 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def wait_until(cond: Callable[[], Any], timeout: float, what: str, poll: float = 0.05) -> Any:
-    """Poll ``cond`` until it returns a truthy value; fail naming ``what`` at the deadline."""
+def wait_until(
+    cond: Callable[[], Any],
+    timeout: float,
+    what: str,
+    poll: float = 0.05,
+    diagnose: Callable[[], Any] | None = None,
+) -> Any:
+    """Poll ``cond`` until it returns a truthy value; fail naming ``what`` (and what
+    ``diagnose()`` returns) at the deadline."""
     deadline = time.monotonic() + timeout
     while True:
         value = cond()
         if value:
             return value
         if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            extra = f"; state: {diagnose()}" if diagnose is not None else ""
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}{extra}")
         time.sleep(poll)
 
 

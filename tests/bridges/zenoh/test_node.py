@@ -95,7 +95,11 @@ def test_two_sim_nodes_goal_api_sharing_and_clean_stop(
             pa, pb = sa["sharing"]["peers"].get("bravo"), sb["sharing"]["peers"].get("alpha")
             return bool(pa and pb and pa["alive"] and pb["alive"] and pa["nodes"] and pb["nodes"])
 
-        wait_until(peers_see_each_other, 90, "both nodes to see each other's maps")
+        def state() -> Any:
+            st = listener.get("topo_nav/alpha/status")
+            return st and {k: st[k] for k in ("sim_time", "pose", "collided", "goal", "nodes")}
+
+        wait_until(peers_see_each_other, 90, "both nodes to see each other's maps", diagnose=state)
         # bad requests are answered with a reason, and the node keeps serving
         for payload, why in ((b"{not json", "JSON"), (b'{"x": 1.0}', "missing"),
                              (b'{"x": 1, "y": 0, "frame": "odom"}', "unknown frame"),

@@ -145,3 +145,17 @@ def test_fuzz_ten_thousand_payloads_without_a_crash() -> None:
     assert counts["refused"] + counts["accepted"] == counts["decoder_calls"]
     assert counts["refused"] > 15000  # random bytes are never a map
     assert counts["accepted"] > 0  # some mutations (e.g. of a stamp) are still valid maps
+
+
+def test_decode_map_needs_no_zenoh() -> None:
+    """Any Python client can read payloads: the codec imports neither zenoh nor rclpy."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from topo_nav.bridges.zenoh import decode_map, encode_map; "
+        "from topo_nav.maps import TopoMap; m = TopoMap(); m.add_node([0, 0, 0]); "
+        "assert decode_map(encode_map(m, robot='r')) == m; "
+        "assert 'zenoh' not in sys.modules and 'rclpy' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -156,8 +156,12 @@ def run(quick: bool = False) -> dict[str, Any]:
         m = lattice_map(n)
         # one whole frame (λ samples and its geometry refresh), as for the learner;
         # best of three, as the learner's figure is a best-of too
+        # (--quick: one run of a quarter frame, a smoke test of the figures' plumbing)
+        samples, runs = (
+            (params.samples_per_frame // 4, 1) if quick else (params.samples_per_frame, 3)
+        )
         ref_ns[str(n)] = round(
-            min(_time_reference(m, frames, params.samples_per_frame, params) for _ in range(3)), 1
+            min(_time_reference(m, frames, samples, params) for _ in range(runs)), 1
         )
     total, learn, median = _time_rounds(_learners(sizes, frames, params), frames, params)
     ns = {str(n): round(v, 1) for n, v in total.items()}

@@ -197,9 +197,7 @@ class ATCDTReference:
         ring1 = self._ring(touched)
         for i in sorted(ring1):
             self.nor[i] = self._normal(i)
-            self.traversable[i] = (
-                abs(self.nor[i, 2]) >= math.cos(self.max_slope) and len(self.edges[i]) >= 2
-            )
+            self.traversable[i] = abs(self.nor[i, 2]) >= math.cos(self.max_slope)
         for i in sorted(ring1):
             for j, e in self.edges[i].items():
                 e[0] = self._bits(i, j)

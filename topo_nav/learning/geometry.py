@@ -18,8 +18,7 @@ Definitions (see ``docs/algorithms/atc_dt.md``):
   neighbours (PCA), oriented to +z, unit length. With fewer than two neighbours, or
   neighbours on one line with the node, the plane is undetermined: the node keeps its
   previous normal, made perpendicular to that line when there is one.
-* slope: acos(n·z) (n is +z oriented), radians; traversable iff slope <= max slope
-  (``refresh_geometry`` also requires two ``pos`` neighbours: ``require_neighbours``).
+* slope: acos(n·z) (n is +z oriented), radians; traversable iff slope <= max slope.
 * step between nodes i and j: |n̄·(p_j − p_i)| with n̄ = (n_i + n_j)/‖n_i + n_j‖, the
   height of one node over the mean tangent plane of the pair (m). Zero along a plane or
   a ramp, the box height between a box top and the floor.
@@ -144,26 +143,6 @@ def classify_traversable(st: S.MapState, slots: NDArray[np.int64], max_slope_rad
         else:
             st.flags[s] &= clear
         if st.flags[s] != old:
-            st.rev[s] = rev
-
-
-@nb.njit(cache=True)
-def require_neighbours(st: S.MapState, slots: NDArray[np.int64], min_neighbours: int) -> None:
-    """Clear TRAVERSABLE on the live ``slots`` with fewer than ``min_neighbours`` ``pos``
-    neighbours: their plane is undetermined (the normal is only kept, not measured),
-    and "unknown" must not read as "drivable"."""
-    clear = np.uint8(~S.TRAVERSABLE & 0xFF)
-    rev = st.ctr[S.C_REV]
-    for i in range(slots.shape[0]):
-        s = slots[i]
-        if (st.flags[s] & S.ALIVE) == 0 or (st.flags[s] & S.TRAVERSABLE) == 0:
-            continue
-        n = 0
-        for k in range(st.nbr.shape[1]):
-            if st.nbr[s, k] >= 0 and (st.emask[s, k] & S.POS) != 0:
-                n += 1
-        if n < min_neighbours:
-            st.flags[s] &= clear
             st.rev[s] = rev
 
 
@@ -311,7 +290,6 @@ def refresh_geometry(
     ring1 = with_neighbours(st, touched)
     update_normals(st, ring1)
     classify_traversable(st, ring1, max_slope_rad)
-    require_neighbours(st, ring1, 2)
     update_topology_edges(st, ring1, cos_nor, max_step)
     ring2 = with_neighbours(st, ring1)
     update_contour(st, ring2, gap_rad)

@@ -136,7 +136,7 @@ def test_subscribers_get_every_update_and_can_leave() -> None:
     assert {"sanitize", "learn", "geometry", "deletion", "total"} <= set(first.timings_ms)
 
 
-def test_frame_without_robot_pose_heading_still_maps() -> None:
+def test_free_area_mode_reports_the_polygon() -> None:
     g = _mapper(mode="free_area")
     f = scene_frames(1, 1, 2000)[0]
     f = replace(f, pose=pose_from_xyyaw(1.0, 0.0, 2.5))

@@ -20,6 +20,23 @@ from topo_nav.planners.plan import CancelToken, Embodiment, Plan, polyline_lengt
 from topo_nav.planners.search import SearchWorkspace
 from topo_nav.planners.snapping import PoseRequest, parse_pose, snap_goal, snap_start
 
+_WARM: list[bool] = []  # non-empty once the compiled kernels are loaded in this process
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's cache) the graph and search kernels once, so that
+    no plan's time budget pays for compilation (a timeout must not depend on whether
+    this is the process's first plan)."""
+    if _WARM:
+        return
+    from topo_nav.planners.synthetic import lattice_map
+
+    m = lattice_map(3)
+    ws = SearchWorkspace(build_graph(m, PlannerParams(), Embodiment()))
+    for heuristic in (False, True):
+        ws.run(np.array([0], np.int64), np.zeros(1), 8, heuristic=heuristic)
+    _WARM.append(True)
+
 
 class GraphPlanner:
     """Shared machinery: the cached planning graph, snapping, blocking, the ``Plan``.
@@ -35,6 +52,7 @@ class GraphPlanner:
     def __init__(self, params: PlannerParams, *, embodiment: Embodiment | None = None) -> None:
         self.params = params
         self.embodiment = embodiment or Embodiment()
+        _warm_up()
         self._cache: tuple[weakref.ref[TopoMap], TraversableGraph, SearchWorkspace] | None = None
         self._cache_lock = threading.Lock()
 

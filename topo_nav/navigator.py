@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from topo_nav.command import STOP, Command
 from topo_nav.nav_follow import PathFollower
 from topo_nav.nav_goal import GoalFeedback, GoalHandle, GoalResult, GoalStatus, run_callbacks
+from topo_nav.nav_replan import is_better, progress_index, vetoed_edges, xy_yaw
 from topo_nav.nav_source import LocalObstacleSource, MapProvider
 from topo_nav.params.navigation import NavigatorParams
 from topo_nav.planners import (
@@ -57,25 +58,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 Calls = list[Callable[[], None]]
-
-
-def _xy_yaw(pose: ArrayLike) -> tuple[float, float, float]:
-    p = np.asarray(pose, dtype=np.float64)
-    if p.shape == (4, 4):
-        return float(p[0, 3]), float(p[1, 3]), math.atan2(p[1, 0], p[0, 0])
-    if p.shape == (3,):
-        return float(p[0]), float(p[1]), float(p[2])
-    raise ValueError(f"pose must be 4x4 or (x, y, yaw), got shape {p.shape}")
-
-
-def _segment_distance(
-    pts: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """(N, S) xy distance from each point to each segment a[s]→b[s]."""
-    ab = b - a
-    t = np.einsum("nsk,sk->ns", pts[:, None, :] - a[None], ab) / np.maximum((ab**2).sum(1), 1e-12)
-    proj = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
-    return np.linalg.norm(pts[:, None, :] - proj, axis=2)
 
 
 class Navigator:
@@ -191,7 +173,7 @@ class Navigator:
 
     def step(self, pose: ArrayLike, stamp: float) -> Command:
         """The command for the robot at ``pose`` (4×4, or x, y, yaw) at time ``stamp`` (s)."""
-        x, y, yaw = _xy_yaw(pose)
+        x, y, yaw = xy_yaw(pose)
         calls: Calls = []
         with self._map_lock, self._lock:
             cmd = self._step(x, y, yaw, np.asarray(pose, np.float64), float(stamp), calls)
@@ -267,19 +249,8 @@ class Navigator:
         return self.plan.node_ids[max(self._progress - 1, 0) :]
 
     def _better(self, new: Plan, cost_now: float) -> bool:
-        old = self.plan
-        assert old is not None and self._handle is not None
-        goal = self._handle.goal[:2]
-        if old.subgoal:
-            if not new.subgoal:
-                return True
-            d_old = float(np.hypot(*(old.positions[-1, :2] - goal)))
-            d_new = float(np.hypot(*(new.positions[-1, :2] - goal)))
-            return d_new < d_old - self.params.replan_gain_m
-        if new.subgoal:
-            return False
-        gain = max(self.params.replan_gain_m, self.params.replan_gain_rel * cost_now)
-        return new.cost <= cost_now - gain
+        assert self.plan is not None and self._handle is not None
+        return is_better(self.plan, new, cost_now, self._handle.goal[:2], self.params)
 
     def _evaluate(self, *, refresh: bool, calls: Calls) -> None:
         """Check the plan against the map now; replan when it is invalid, and when
@@ -339,17 +310,16 @@ class Navigator:
         pts = np.asarray(self.local.obstacle_points(), np.float64).reshape(-1, 3)
         if len(pts) == 0:
             return False
-        ids = self._remaining_ids()
-        pos = self.plan.positions[max(self._progress - 1, 0) :, :2]
-        if len(ids) < 2:
-            return False
-        seg = np.hypot(*np.diff(pos, axis=0).T)
-        ahead = np.concatenate([[0.0], np.cumsum(seg)])[:-1] <= self.params.local_horizon
-        d = _segment_distance(pts[:, :2], pos[:-1][ahead], pos[1:][ahead])
-        hit = np.flatnonzero(np.any(d < self.clearance, axis=0))
+        start = max(self._progress - 1, 0)
+        hits = vetoed_edges(
+            pts,
+            self.plan.node_ids[start:],
+            self.plan.positions[start:],
+            self.params.local_horizon,
+            self.clearance,
+        )
         new = False
-        for k in hit.tolist():
-            edge = (int(ids[k]), int(ids[k + 1]))
+        for edge in hits:
             new |= edge not in self._blocked or self._blocked[edge] <= self._stamp
             self._blocked[edge] = self._stamp + self.params.local_block_s
         if new:
@@ -375,12 +345,8 @@ class Navigator:
 
     def _update_progress(self, x: float, y: float) -> None:
         assert self.plan is not None
-        pos = self.plan.positions[:, :2]
-        k0 = self._progress
-        d = np.hypot(pos[k0:, 0] - x, pos[k0:, 1] - y)
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pos[k0:], axis=0).T))])
-        window = along <= 2.0 * self.params.lookahead + 1.0
-        self._progress = k0 + int(np.argmin(np.where(window, d, np.inf)))
+        window = 2.0 * self.params.lookahead + 1.0
+        self._progress = progress_index(self.plan.positions, self._progress, x, y, window)
 
     def _step(
         self, x: float, y: float, yaw: float, pose: NDArray[np.float64], stamp: float, calls: Calls

@@ -65,7 +65,7 @@ def _pick(g: TraversableGraph, req: PoseRequest, idx: NDArray[np.int64]) -> int:
     return int(idx[int(np.argmin(d3))])
 
 
-def _segment_clear(
+def segment_clear(
     g: TraversableGraph, a: NDArray[np.float64], b: NDArray[np.float64], clearance: float
 ) -> bool:
     """True when the xy segment a→b keeps ``clearance`` from every obstacle node. An
@@ -122,7 +122,7 @@ def snap_start(
             k
             for k in range(len(far))
             if g.indptr[far[k] + 1] > g.indptr[far[k]]
-            and _segment_clear(g, req.xy, g.pos[far[k], :2], clearance)
+            and segment_clear(g, req.xy, g.pos[far[k], :2], clearance)
         ]
         if ok:
             return StartNodes(far[ok], d[ok], True)

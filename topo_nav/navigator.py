@@ -233,7 +233,9 @@ class Navigator:
         self.plan = plan
         xy = plan.poses[:, :2]
         h = self._handle
-        if not plan.subgoal and h is not None and float(np.hypot(*(xy[-1] - h.goal[:2]))) > 1e-6:
+        assert h is not None
+        gap = float(np.hypot(*(xy[-1] - h.goal[:2])))
+        if gap > 1e-6 and (not plan.subgoal or self._last_mile_clear(xy[-1], gap)):
             xy = np.vstack([xy, h.goal[None, :2]])  # the exact goal off the last node
         self.follower.set_path(xy)
         self._progress = 0
@@ -243,6 +245,18 @@ class Navigator:
             self._visited.clear()  # the goal is known: frontiers no longer matter
         if not initial:
             self._replans += 1
+
+    def _last_mile_clear(self, end: NDArray[np.float64], gap: float) -> bool:
+        """A goal in unknown space within ``last_mile`` of the sub-goal is driven to
+        straight when no obstacle node is within the clearance of that segment (the
+        sensor sees the ground ahead before the robot gets there; the map then replans)."""
+        graph_of = getattr(self.planner, "graph", None)
+        if graph_of is None or gap > self.params.last_mile or self._handle is None:
+            return False
+        from topo_nav.planners.snapping import segment_clear
+
+        g = graph_of(self.mapper.map_)
+        return segment_clear(g, end, self._handle.goal[:2], self.clearance)
 
     def _remaining_ids(self) -> NDArray[np.int64]:
         assert self.plan is not None

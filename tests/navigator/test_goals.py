@@ -14,7 +14,7 @@ from topo_nav.maps import TopoMap
 from topo_nav.navigator import GoalStatus
 from topo_nav.planners import GoalNotOnMap, GoalOccupied
 from topo_nav.planners.synthetic import lattice_map
-from topo_nav.robots import RobotProfile
+from topo_nav.robots import RobotProfile, load_profile
 
 
 def test_a_goal_is_reached_with_feedback_and_callbacks(lattice_rig: Rig) -> None:
@@ -133,3 +133,16 @@ def test_a_goal_before_the_first_pose_waits_then_plans(crawler: RobotProfile) ->
     nav.step(robot.pose, 0.0)
     assert h.status is GoalStatus.ACTIVE and nav.plan is not None
     np.testing.assert_allclose(nav.plan.positions[-1, :2], [4.0, 1.0])
+
+
+def test_a_goal_just_beyond_the_map_is_reached_by_a_last_mile(lattice_rig: Rig) -> None:
+    # 1.5 m past the lattice's east end, nothing in the way: straight from the sub-goal
+    h = lattice_rig.nav.go_to((6.5, 1.0))
+    assert h.status is GoalStatus.ACTIVE and lattice_rig.nav.plan.subgoal  # type: ignore[union-attr]
+    lattice_rig.drive(h, max_s=30.0)
+    assert h.status is GoalStatus.SUCCEEDED
+    # 3 m past it is too far for a last mile: the robot explores, then gives up
+    rig2 = make_rig(lattice_map(11, 5, spacing=0.5), load_profile("crawler"), start=(0.0, 1.0, 0.0))
+    far = rig2.nav.go_to((8.0, 1.0))
+    rig2.drive(far, max_s=120.0)
+    assert far.status is GoalStatus.ABORTED and "no frontier" in far.result.reason  # type: ignore[union-attr]

@@ -28,6 +28,10 @@ class NavigatorParams:
         through the sub-goal.
     stall_s: at a sub-goal, with the goal still unknown and no better sub-goal for this
         long (s, default 3), the goal aborts ("no frontier leads closer").
+    last_mile: a goal in unknown space at most this far (m, default 2) from the sub-goal
+        is driven to straight from it when the segment keeps the clearance from every
+        obstacle node (the sensor sees that ground before the robot arrives); 0 stops
+        at the sub-goal.
     max_frontiers: a goal in unknown space aborts ("no frontier leads closer") after this
         many sub-goals were reached without the goal becoming known (default 10).
     local_horizon: local obstacles veto global edges within this path length ahead of
@@ -46,6 +50,7 @@ class NavigatorParams:
     replan_gain_rel: float = 0.05
     explore_radius: float = 10.0
     stall_s: float = 3.0
+    last_mile: float = 2.0
     max_frontiers: int = 10
     local_horizon: float = 3.0
     local_block_s: float = 10.0
@@ -63,5 +68,6 @@ class NavigatorParams:
         check(self.explore_radius > 0.0, "explore_radius", "must be > 0")
         check(self.stall_s > 0.0, "stall_s", "must be > 0")
         check(self.max_frontiers >= 0, "max_frontiers", "must be >= 0")
+        check(self.last_mile >= 0.0, "last_mile", "must be >= 0")
         check(self.local_horizon > 0.0, "local_horizon", "must be > 0")
         check(self.local_block_s > 0.0, "local_block_s", "must be > 0")

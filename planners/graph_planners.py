@@ -126,12 +126,19 @@ class GraphPlanner:
             raise PlanningCancelled("planning cancelled by the caller")
         ws = self.workspace(m)
         g = ws.graph
+        near_s = near_g = None
+        if g.n_nodes and s_req.z is None and g_req.z is None:  # one KD-tree call for both
+            both = np.empty((2, 2))
+            both[0], both[1] = s_req.xy, g_req.xy
+            d, i = g.tree().query(both)  # type: ignore[attr-defined]
+            near_s, near_g = (float(d[0]), int(i[0])), (float(d[1]), int(i[1]))
         start_nodes = snap_start(
             g,
             s_req,
             self.params.snap_radius,
             first_mile=self.params.first_mile_radius,
             clearance=self.clearance,
+            nearest=near_s,
         )
         node_mask, edge_mask, exclude = self._masks(
             g, blocked_edges, blocked_nodes, start_nodes.nodes
@@ -145,9 +152,14 @@ class GraphPlanner:
             explore=explore,
             exclude=exclude,
             open_frontier=self.params.open_frontier,
+            nearest=near_g,
         )
-        hit = np.flatnonzero(start_nodes.nodes == dst)
-        if len(hit):
+        hit = (
+            ([0] if int(start_nodes.nodes[0]) == dst else [])
+            if len(start_nodes.nodes) == 1
+            else np.flatnonzero(start_nodes.nodes == dst).tolist()
+        )
+        if hit:
             path, cost = np.array([dst], np.int64), float(start_nodes.costs[hit[0]])
         else:
             path, cost = self._search(

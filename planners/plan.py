@@ -8,6 +8,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -132,20 +133,35 @@ def polyline_length(xy: NDArray[np.float64]) -> float:
     """Length (m) of an (N, 2+) polyline in xy."""
     if len(xy) < 2:
         return 0.0
-    return float(np.sum(np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))))
+    return float(_length(np.ascontiguousarray(xy[:, :2], dtype=np.float64)))
+
+
+@nb.njit(cache=True)
+def _length(xy: NDArray[np.float64]) -> float:
+    total = 0.0
+    for k in range(xy.shape[0] - 1):
+        total += math.hypot(xy[k + 1, 0] - xy[k, 0], xy[k + 1, 1] - xy[k, 1])
+    return total
+
+
+@nb.njit(cache=True)
+def _poses(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    n = xy.shape[0]
+    out = np.zeros((n, 3))
+    for k in range(n):
+        out[k, 0] = xy[k, 0]
+        out[k, 1] = xy[k, 1]
+    for k in range(n - 1):
+        out[k, 2] = math.atan2(xy[k + 1, 1] - xy[k, 1], xy[k + 1, 0] - xy[k, 0])
+    if n >= 2:
+        out[n - 1, 2] = out[n - 2, 2]
+    return out
 
 
 def poses_along(xy: NDArray[np.float64], goal_yaw: float | None) -> NDArray[np.float64]:
     """(N, 3) x, y, yaw: yaw of the segment leaving each vertex; the last vertex takes
     ``goal_yaw`` (or the last segment's yaw, or 0 for a single point)."""
-    n = len(xy)
-    out = np.zeros((n, 3))
-    out[:, :2] = xy[:, :2]
-    if n >= 2:
-        d = np.diff(xy[:, :2], axis=0)
-        yaw = np.arctan2(d[:, 1], d[:, 0])
-        out[:-1, 2] = yaw
-        out[-1, 2] = yaw[-1]
+    out = _poses(np.ascontiguousarray(xy[:, :2], dtype=np.float64))
     if goal_yaw is not None:
         out[-1, 2] = goal_yaw
     return out

@@ -24,6 +24,8 @@ from topo_nav.planners.plan import CancelToken
 
 FOUND, EXHAUSTED, BUDGET = 0, 1, 2
 SLICE_POPS = 50_000  # expansions between cancel/timeout checks (≈ 1–3 ms)
+_MAX_GEN = int(np.iinfo(np.int32).max) - 1
+_EMPTY = np.zeros(0, np.bool_)
 
 
 @nb.njit(cache=True, inline="always")
@@ -178,7 +180,7 @@ class SearchWorkspace:
 
     def _next_gen(self) -> int:
         self.gen += 1
-        if self.gen >= np.iinfo(np.int32).max:
+        if self.gen >= _MAX_GEN:
             self.seen[:] = 0
             self.closed[:] = 0
             self.gen = 1
@@ -205,9 +207,8 @@ class SearchWorkspace:
         g = self.graph
         srcs = np.ascontiguousarray(srcs, np.int64)
         src_cost = np.ascontiguousarray(src_cost, np.float64)
-        empty = np.zeros(0, np.bool_)
-        nb_arr = empty if node_blocked is None else node_blocked
-        eb_arr = empty if edge_blocked is None else edge_blocked
+        nb_arr = _EMPTY if node_blocked is None else node_blocked
+        eb_arr = _EMPTY if edge_blocked is None else edge_blocked
         with self.lock:
             gen = self._next_gen()
             first = True

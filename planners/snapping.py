@@ -26,6 +26,17 @@ class PoseRequest:
 
 def parse_pose(value: ArrayLike, what: str, error: type[Exception]) -> PoseRequest:
     """Accept (x, y), (x, y, yaw) or a 4×4 pose; ``error`` is raised for anything else."""
+    if isinstance(value, np.ndarray) and value.ndim == 1 and value.shape[0] in (2, 3):
+        value = value.tolist()
+    if isinstance(value, (tuple, list)) and len(value) in (2, 3):
+        try:  # fast path for plain numbers (the common call)
+            vals = [float(v) for v in value]
+        except (TypeError, ValueError):
+            vals = []
+        if len(vals) == len(value):
+            if not all(math.isfinite(v) for v in vals):
+                raise error(f"{what} must be finite, got {vals}")
+            return PoseRequest(np.array(vals[:2]), None, vals[2] if len(vals) == 3 else None)
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -98,17 +109,19 @@ def snap_start(
     *,
     first_mile: float = 0.0,
     clearance: float = 0.0,
+    nearest: tuple[float, int] | None = None,
 ) -> StartNodes:
     """The start node: the nearest graph node within ``radius``, preferring nodes with at
     least one edge (a lone node next to the start is usually a box top). With none
     there, every node within ``first_mile`` whose straight segment from the start keeps
     ``clearance`` from all obstacle nodes, each entered at the segment's length (the
-    search picks the first mile that gives the cheapest path).
+    search picks the first mile that gives the cheapest path). ``nearest`` is the
+    (distance, index) of the nearest graph node when the caller already has it.
     """
     if g.n_nodes == 0:
         raise StartNotOnMap("the map has no traversable nodes yet")
     if req.z is None:  # fast path: the nearest node, when it has an edge
-        d1, i1 = g.tree().query(req.xy)  # type: ignore[attr-defined]
+        d1, i1 = nearest if nearest is not None else g.tree().query(req.xy)  # type: ignore[attr-defined]
         if d1 <= radius and g.indptr[i1 + 1] > g.indptr[i1]:
             return StartNodes(np.array([i1], np.int64), np.zeros(1), False)
     idx, _ = _candidates(g, req, radius)
@@ -144,6 +157,7 @@ def snap_goal(
     explore: bool = False,
     exclude: NDArray[np.bool_] | None = None,
     open_frontier: float = 0.0,
+    nearest: tuple[float, int] | None = None,
 ) -> tuple[int, bool]:
     """(graph index, is_subgoal) of the goal.
 
@@ -158,11 +172,16 @@ def snap_goal(
     never chosen. With ``open_frontier`` > 0, sub-goal candidates at least that far (m)
     from every obstacle node are preferred when there are any.
     """
-    comps = np.unique(g.component[start.nodes])
     if req.z is None and exclude is None:  # fast path: the nearest node, when reachable
-        d1, i1 = g.tree().query(req.xy)  # type: ignore[attr-defined]
-        if d1 <= radius and g.component[i1] in comps:
-            return int(i1), False
+        d1, i1 = nearest if nearest is not None else g.tree().query(req.xy)  # type: ignore[attr-defined]
+        if d1 <= radius:
+            c1 = g.component[i1]
+            if len(start.nodes) == 1:
+                if c1 == g.component[start.nodes[0]]:
+                    return int(i1), False
+            elif np.any(g.component[start.nodes] == c1):
+                return int(i1), False
+    comps = np.unique(g.component[start.nodes])
     idx, _ = _candidates(g, req, radius)
     if exclude is not None:
         idx = idx[~exclude[idx]]

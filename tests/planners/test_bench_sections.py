@@ -1,0 +1,33 @@
+"""The planner and navigator bench sections run in quick mode and report their figures
+(speed is reported, never asserted)."""
+
+from __future__ import annotations
+
+import math
+
+from topo_nav.bench import SECTIONS
+from topo_nav.bench.navigator import run as run_navigator
+from topo_nav.bench.planner import run as run_planner
+
+
+def test_sections_are_registered() -> None:
+    assert SECTIONS["planner"] == "topo_nav.bench.planner"
+    assert SECTIONS["navigator"] == "topo_nav.bench.navigator"
+
+
+def test_planner_section_reports_every_lattice_and_the_networkx_baseline() -> None:
+    out = run_planner(quick=True)
+    rows = [v for k, v in out.items() if k.startswith("lattice_")]
+    assert [r["nodes"] for r in rows] == [900, 3600, 10_000]
+    for r in rows:
+        for key in ("query_ms", "search_ms", "dijkstra_query_ms", "astar_query_p95_ms"):
+            assert math.isfinite(r[key]) and r[key] > 0.0
+    assert rows[-1]["nav2_route_ms"] == 0.232
+    assert out["same_costs_as_networkx"] is True
+    assert out["speedup_vs_networkx"] > 0.0
+
+
+def test_navigator_section_reports_replan_times() -> None:
+    out = run_navigator(quick=True)
+    assert out["replan_nodes"] == 2500
+    assert math.isfinite(out["replan_ms"]) and out["replan_ms"] > 0.0

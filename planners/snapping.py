@@ -102,6 +102,29 @@ class StartNodes:
     first_mile: bool
 
 
+def _first_mile_candidates(
+    g: TraversableGraph, req: PoseRequest, first_mile: float, per_component: int = 4
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Graph nodes with an edge within ``first_mile`` of the start: the ``per_component``
+    nearest of every component, so a farther island of the map is not crowded out by
+    many nodes of a nearer one. Nearest first."""
+    tree = g.tree()
+    idx = np.asarray(tree.query_ball_point(req.xy, first_mile), np.int64)  # type: ignore[attr-defined]
+    idx = idx[g.indptr[idx + 1] > g.indptr[idx]]
+    if len(idx) == 0:
+        return idx, np.zeros(0)
+    d = np.hypot(*(g.pos[idx, :2] - req.xy).T)
+    order = np.lexsort((d, g.component[idx]))
+    idx, d = idx[order], d[order]
+    comp = g.component[idx]
+    first = np.concatenate([[0], np.flatnonzero(np.diff(comp)) + 1])
+    rank = np.arange(len(idx)) - np.repeat(first, np.diff(np.append(first, len(idx))))
+    keep = rank < per_component
+    idx, d = idx[keep], d[keep]
+    by_distance = np.argsort(d, kind="stable")
+    return idx[by_distance], d[by_distance]
+
+
 def snap_start(
     g: TraversableGraph,
     req: PoseRequest,
@@ -130,13 +153,8 @@ def snap_start(
         node = _pick(g, req, connected if len(connected) else idx)
         return StartNodes(np.array([node], np.int64), np.zeros(1), False)
     if first_mile > radius:
-        far, d = _candidates(g, req, first_mile, k_max=64)
-        ok = [
-            k
-            for k in range(len(far))
-            if g.indptr[far[k] + 1] > g.indptr[far[k]]
-            and segment_clear(g, req.xy, g.pos[far[k], :2], clearance)
-        ]
+        far, d = _first_mile_candidates(g, req, first_mile)
+        ok = [k for k in range(len(far)) if segment_clear(g, req.xy, g.pos[far[k], :2], clearance)]
         if ok:
             return StartNodes(far[ok], d[ok], True)
     dmin, _ = g.tree().query(req.xy)  # type: ignore[attr-defined]

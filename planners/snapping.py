@@ -103,11 +103,17 @@ class StartNodes:
 
 
 def _first_mile_candidates(
-    g: TraversableGraph, req: PoseRequest, first_mile: float, per_component: int = 4
+    g: TraversableGraph,
+    req: PoseRequest,
+    first_mile: float,
+    clearance: float,
+    per_component: int = 4,
+    tries: int = 24,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Graph nodes with an edge within ``first_mile`` of the start: the ``per_component``
-    nearest of every component, so a farther island of the map is not crowded out by
-    many nodes of a nearer one. Nearest first."""
+    """Graph nodes with an edge within ``first_mile`` of the start whose straight segment
+    from it is clear: up to ``per_component`` of every component (the nearest clear ones,
+    looking at its ``tries`` nearest), so a farther island of the map is not crowded out
+    by a nearer one. Nearest first."""
     tree = g.tree()
     idx = np.asarray(tree.query_ball_point(req.xy, first_mile), np.int64)  # type: ignore[attr-defined]
     idx = idx[g.indptr[idx + 1] > g.indptr[idx]]
@@ -115,14 +121,19 @@ def _first_mile_candidates(
         return idx, np.zeros(0)
     d = np.hypot(*(g.pos[idx, :2] - req.xy).T)
     order = np.lexsort((d, g.component[idx]))
-    idx, d = idx[order], d[order]
-    comp = g.component[idx]
-    first = np.concatenate([[0], np.flatnonzero(np.diff(comp)) + 1])
-    rank = np.arange(len(idx)) - np.repeat(first, np.diff(np.append(first, len(idx))))
-    keep = rank < per_component
-    idx, d = idx[keep], d[keep]
-    by_distance = np.argsort(d, kind="stable")
-    return idx[by_distance], d[by_distance]
+    picked: list[int] = []
+    seen: dict[int, list[int]] = {}  # component -> [tried, kept]
+    for k in order.tolist():
+        c = int(g.component[idx[k]])
+        tried, kept = seen.setdefault(c, [0, 0])
+        if kept >= per_component or tried >= tries:
+            continue
+        seen[c][0] += 1
+        if segment_clear(g, req.xy, g.pos[idx[k], :2], clearance):
+            seen[c][1] += 1
+            picked.append(k)
+    sel = np.array(sorted(picked, key=lambda k: d[k]), np.int64)
+    return idx[sel], d[sel]
 
 
 def snap_start(
@@ -153,10 +164,9 @@ def snap_start(
         node = _pick(g, req, connected if len(connected) else idx)
         return StartNodes(np.array([node], np.int64), np.zeros(1), False)
     if first_mile > radius:
-        far, d = _first_mile_candidates(g, req, first_mile)
-        ok = [k for k in range(len(far)) if segment_clear(g, req.xy, g.pos[far[k], :2], clearance)]
-        if ok:
-            return StartNodes(far[ok], d[ok], True)
+        far, d = _first_mile_candidates(g, req, first_mile, clearance)
+        if len(far):
+            return StartNodes(far, d, True)
     dmin, _ = g.tree().query(req.xy)  # type: ignore[attr-defined]
     raise StartNotOnMap(
         f"start ({req.xy[0]:.2f}, {req.xy[1]:.2f}) is {float(dmin):.2f} m from the nearest "

@@ -184,3 +184,33 @@ def test_planning_from_two_threads_gives_the_same_answers(lattice4: TopoMap) -> 
     for t in threads:
         t.join()
     assert results == [6.0] * 100
+
+
+def test_a_start_off_the_graph_is_joined_by_a_clear_first_mile() -> None:
+    # the robot at (0, 0) stands 3 m from a dense island A (136 nodes, x 3–4.75) and
+    # 5.5 m from island B (y = -5.5) that holds the goal: every one of the 64 nearest
+    # nodes is A's, yet B must be reachable; a wall node sits on the line to A
+    m = TopoMap(cell_size=0.5)
+    island_a = {}
+    for i in range(8):
+        for j in range(17):
+            island_a[i, j] = m.add_node((3.0 + 0.25 * i, -2.0 + 0.25 * j, 0.0), traversable=True)
+    for (i, j), a in island_a.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in island_a:
+                m.add_edge(a, island_a[i + di, j + dj], ("pos", "tra"))
+    b = [m.add_node((x, -5.5, 0.0), traversable=True) for x in (0.0, 0.5, 1.0)]
+    for u, v in itertools.pairwise(b):
+        m.add_edge(u, v, ("pos", "tra"))
+    m.add_node((1.5, 0.0, 0.5), traversable=False)  # on the line (0,0) → (3,0)
+    p = get_planner("astar", STRICT)
+    to_b = p.plan(m, (0.0, 0.0), (1.0, -5.5))
+    assert to_b.node_ids[-1] == b[2] and not to_b.subgoal
+    np.testing.assert_allclose(to_b.poses[0, :2], [0.0, 0.0])  # the first mile is driven
+    to_a = p.plan(m, (0.0, 0.0), (5.0, 0.0))
+    first = to_a.positions[0, :2]
+    t = np.clip(np.dot([1.5, 0.0], first) / np.dot(first, first), 0.0, 1.0)
+    assert np.hypot(*(t * first - [1.5, 0.0])) >= 0.3  # the first mile avoids the wall node
+    no_mile = get_planner("astar", PlannerParams(link_radius_cells=0.0, first_mile_radius=0.0))
+    with pytest.raises(StartNotOnMap):
+        no_mile.plan(m, (0.0, 0.0), (1.0, -5.5))

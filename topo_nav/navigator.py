@@ -37,6 +37,7 @@ from topo_nav.params.navigation import NavigatorParams
 from topo_nav.planners import (
     Embodiment,
     GoalNotOnMap,
+    NoPathFound,
     Plan,
     Planner,
     PlannerParams,
@@ -220,13 +221,21 @@ class Navigator:
         assert h is not None and self._pose4 is not None
         now = self._stamp
         blocked = frozenset(e for e, until in self._blocked.items() if until > now)
+        try:
+            return self.planner.plan(
+                self.mapper.map_,
+                self._pose4,
+                h.goal,
+                blocked_edges=blocked or None,
+                blocked_nodes=frozenset(self._visited) or None,
+                explore=True,
+            )
+        except NoPathFound:
+            if not self._visited:
+                raise
+        # the visited frontiers cut the way to the goal: plan through them again
         return self.planner.plan(
-            self.mapper.map_,
-            self._pose4,
-            h.goal,
-            blocked_edges=blocked or None,
-            blocked_nodes=frozenset(self._visited) or None,
-            explore=True,
+            self.mapper.map_, self._pose4, h.goal, blocked_edges=blocked or None, explore=True
         )
 
     def _adopt(self, plan: Plan, *, initial: bool = False) -> None:

@@ -121,6 +121,17 @@ class Client:
             log = self.messages[name]
             return log[-1][1] if log else None
 
+    def in_executor(self, fn: Callable[[], Any], timeout: float = 10.0) -> Any:
+        """Run ``fn`` inside the executor's thread and return its result.
+
+        rclpy's ``ActionClient.*_async`` calls race the executor when made from another
+        thread (ros2/rclpy#1123: the response can arrive before the request is tracked,
+        and the future never completes); making them from the spinning thread avoids it.
+        """
+        task = self.executor.create_task(fn)
+        wait_until(task.done, timeout, "a call in the executor thread")
+        return task.result()
+
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
         cli = self.node.create_client(srv_type, name)
         wait_until(cli.service_is_ready, timeout, f"service {name}")

@@ -215,49 +215,53 @@ def _nav2_actions(client: Client, here: np.ndarray, near: np.ndarray) -> None:
 
     cp = ActionClient(client.node, ComputePathToPose, "compute_path_to_pose")
     wait_until(lambda: cp.wait_for_server(timeout_sec=0.1), 20, "compute_path_to_pose server")
-    ok = _action(cp, ComputePathToPose.Goal(goal=_goal(*near)))
+    ok = _action(client, cp, ComputePathToPose.Goal(goal=_goal(*near)))
     assert ok.status == 4 and ok.result.error_code == 0  # STATUS_SUCCEEDED
     assert len(ok.result.path.poses) >= 2
     assert C.stamp_seconds(ok.result.planning_time) < 2.0
-    bad = _action(cp, ComputePathToPose.Goal(goal=_goal(*near), planner_id="nope"))
+    bad = _action(client, cp, ComputePathToPose.Goal(goal=_goal(*near), planner_id="nope"))
     assert bad.status == 6 and bad.result.error_code == ComputePathToPose.Result.INVALID_PLANNER
 
     nav = ActionClient(client.node, NavigateToPose, "navigate_to_pose")
     wait_until(lambda: nav.wait_for_server(timeout_sec=0.1), 20, "navigate_to_pose server")
     # a goal on the map: accepted, feedback while driving, then canceled by the client
     feedback: list[Any] = []
-    sent = nav.send_goal_async(NavigateToPose.Goal(pose=_goal(*near)), feedback.append)
+    sent = client.in_executor(
+        lambda: nav.send_goal_async(NavigateToPose.Goal(pose=_goal(*near)), feedback.append)
+    )
     wait_until(sent.done, 10, "goal acceptance")
     handle = sent.result()
     assert handle.accepted
-    result = handle.get_result_async()
+    result = client.in_executor(handle.get_result_async)
     wait_until(lambda: len(feedback) >= 2 or result.done(), 30, "navigate_to_pose feedback")
     if not result.done():
         fb = feedback[-1].feedback
         assert fb.current_pose.header.frame_id == FRAME and fb.distance_remaining > 0.0
         assert C.stamp_seconds(fb.navigation_time) > 0.0
-        handle.cancel_goal_async()
+        client.in_executor(handle.cancel_goal_async)
         wait_until(result.done, 20, "the canceled result")
         assert result.result().status == 5, result.result()  # STATUS_CANCELED
     else:  # reached within one feedback period
         assert result.result().status == 4, result.result().result.error_msg
     # a goal far off the map: aborted with Nav2's GOAL_OUTSIDE_MAP code and the reason
-    off = _action(nav, NavigateToPose.Goal(pose=_goal(100.0, 100.0)))
+    off = _action(client, nav, NavigateToPose.Goal(pose=_goal(100.0, 100.0)))
     assert off.status == 6 and off.result.error_code == 204, off.result
     assert "off the map" in off.result.error_msg
     nan_goal = _goal(0.0, 0.0)
     nan_goal.pose.position.x = math.nan
-    rejected = nav.send_goal_async(NavigateToPose.Goal(pose=nan_goal))
+    rejected = client.in_executor(lambda: nav.send_goal_async(NavigateToPose.Goal(pose=nan_goal)))
     wait_until(rejected.done, 10, "the NaN goal to be answered")
     assert not rejected.result().accepted
 
 
-def _action(client: Any, goal: Any, feedback: Any = None, timeout: float = 30.0) -> Any:
-    sent = client.send_goal_async(goal, feedback_callback=feedback)
+def _action(
+    harness: Any, action: Any, goal: Any, feedback: Any = None, timeout: float = 30.0
+) -> Any:
+    sent = harness.in_executor(lambda: action.send_goal_async(goal, feedback_callback=feedback))
     wait_until(sent.done, 10, "goal acceptance")
     handle = sent.result()
     assert handle.accepted
-    fut = handle.get_result_async()
+    fut = harness.in_executor(handle.get_result_async)
     wait_until(fut.done, timeout, "the action result")
     return fut.result()
 

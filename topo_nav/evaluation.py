@@ -241,6 +241,10 @@ class ChangeScorer:
         m = self.mapper.map_
         n_cand = len(self.candidates)
         remaining = [n for n in self.candidates if n in m]
+        # the ones that still stand for an obstacle: non-traversable (they make the
+        # planner detour); traversable leftovers are floor nodes at the old object's foot
+        blocking = int((~m.traversable[m.rows_of(remaining)]).sum()) if remaining else 0
+        heights = m.positions[m.rows_of(remaining), 2] if remaining else np.zeros(0)
         over, over_walls = self._over_deleted()
         unchanged_total = self._unchanged_node_count()
         return {
@@ -253,6 +257,8 @@ class ChangeScorer:
             ),
             "remaining_at_end": len(remaining),
             "remaining_fraction": len(remaining) / n_cand if n_cand else 0.0,
+            "remaining_blocking_at_end": blocking,
+            "remaining_max_height": float(heights.max()) if len(heights) else 0.0,
             "deleted_total": len(self.deleted_positions),
             "over_deleted": over,
             "over_deleted_walls": over_walls,

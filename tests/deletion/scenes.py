@@ -3,6 +3,8 @@ through ``topo_nav.sim.raycast``), and maps with nodes placed by hand."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,7 +15,13 @@ from topo_nav.sim.primitives import Box, Primitive, Wall
 from topo_nav.sim.raycast import Scene, cast
 from topo_nav.sim.world import Ground
 
-CRAWLER = load_profile("crawler")
+# The hand-built scenes use the crawler with its Mid-360 mounted *level* (the shipped
+# profile pitches it 20° down): the blind ring a level Mid-360 leaves under its −7° beam
+# (no floor within 5.3 m) is one of the situations these tests exercise.
+_SHIPPED = load_profile("crawler")
+CRAWLER = dataclasses.replace(
+    _SHIPPED, sensor=dataclasses.replace(_SHIPPED.sensor, rpy_deg=(0.0, 0.0, 0.0))
+)
 GROUND = Ground(size=(40.0, 40.0), origin=(-20.0, -20.0))
 
 

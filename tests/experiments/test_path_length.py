@@ -47,9 +47,10 @@ def test_deletion_returns_shorter_than_no_deletion(one_run: tuple[dict, Path]) -
     doc, _ = one_run
     none, deletion = doc["conditions"]["none"], doc["conditions"]["free_area"]
     assert none["success"] == 1 and deletion["success"] == 1, (none["failed"], deletion["failed"])
-    # the crate's nodes go, the robot returns (nearly) straight: 7 m in this world
+    # the crate's nodes go, the robot returns (nearly) straight: 7 m in this world, while
+    # any way round the 5 m crate's end is at least ~9.3 m
     assert deletion["path_length"]["mean"] < 0.9 * none["path_length"]["mean"]
-    assert deletion["path_length"]["mean"] < 7.6
+    assert deletion["path_length"]["mean"] < 8.0
     assert doc["reduction_pct"]["free_area"] > 10.0
 
 
@@ -65,6 +66,6 @@ def test_the_outputs_are_written(one_run: tuple[dict, Path]) -> None:  # type: i
         m = load(out / "maps" / f"{cond}-0.topomap")
         assert len(m) > 100
         m.check()
-    assert "planner" in on_disk["config"] and on_disk["robot"]["sensor_pitch_deg_added"] == 20.0
+    assert "planner" in on_disk["config"] and on_disk["robot"]["sensor_pitch_deg_added"] == 0.0
     assert (out / "or.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert doc["png"] == str(out / "or.png")

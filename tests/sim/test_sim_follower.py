@@ -74,12 +74,13 @@ def test_every_builtin_world_is_driven_collision_free(name: str) -> None:
     assert sum(result.path_lengths) == pytest.approx(steps.sum())
 
 
-def test_obstacle_removal_return_is_about_20_percent_shorter_than_the_detour() -> None:
+def test_obstacle_removal_return_is_about_a_third_shorter_than_the_via_detour() -> None:
     sim = light_sim("obstacle-removal")
     result = run_tasks(sim)
     detour, direct = result.path_lengths
     assert direct == pytest.approx(7.0, abs=0.3)
-    assert 0.70 < direct / detour < 0.85
+    # the 5 m crate: the follower's via detour is ~10.3 m, the direct return 7.0 m
+    assert 0.60 < direct / detour < 0.75
     assert [c.object_id for c in sim.changes] == ["crate"]
 
 

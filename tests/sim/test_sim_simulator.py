@@ -272,9 +272,12 @@ def test_frames_are_world_frame_and_match_ground_truth() -> None:
     assert (idx == frame.hit_ids).mean() > 0.99
     crate = frame.hit_ids == 0
     # crate sides are walls for the robot; the floor and the gentle ramp are traversable
-    assert not trav[crate & (frame.points[:, 2] < 0.9)].any()
+    # (points within range noise of the floor or the top edge are left out: their
+    # nearest surface may be the floor or the top)
+    side = crate & (frame.points[:, 2] > 0.1) & (frame.points[:, 2] < 0.9)
+    assert side.sum() > 100
+    assert not trav[side].any()
     assert trav[frame.hit_ids == GROUND_ID].all() and trav[frame.hit_ids == 1].all()
-    side = crate & (frame.points[:, 2] < 0.9)
     facing = np.all(np.abs(normal[side] - [-1.0, 0.0, 0.0]) < 1e-12, axis=1)
     assert facing.mean() > 0.99  # all but noisy points at the crate's vertical edges
 

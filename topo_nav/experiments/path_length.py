@@ -29,10 +29,10 @@ from topo_nav.robots import RobotProfile
 
 CONDITIONS = ("none", "free_area", "visibility")
 WARMUP_FRAMES = 10
-#: The crawler's Mid-360 pitched this far nose-down (°) unless the options say otherwise:
-#: level at 0.65 m its lowest beam (−7°) first meets the floor 5.3 m away, so in these
-#: rooms the floor around the robot and the crate is never seen (docs/algorithms/planning.md).
-DEFAULT_SENSOR_PITCH_DEG = 20.0
+#: Extra sensor pitch (° nose-down) on top of the profile's mount unless the options say
+#: otherwise. The crawler profile itself mounts the Mid-360 20° nose-down (see
+#: ``topo_nav/profiles/crawler.yaml`` and docs/algorithms/planning.md), so none is added.
+DEFAULT_SENSOR_PITCH_DEG = 0.0
 PAPER = {
     "obstacle-removal": {"none": 12.4880, "deletion": 9.8536, "reduction_pct": 21.10},
     "layout-change": {"none": 16.8163, "deletion": 14.3462, "reduction_pct": 14.69},

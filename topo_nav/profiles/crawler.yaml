@@ -13,7 +13,11 @@ pitch: {controllable: false}
 sensor:
   model: mid360
   xyz: [0.0, 0.0, 0.65]    # on top of the 0.6 m body
-  rpy_deg: [0.0, 0.0, 0.0]
+  # Pitched 20 deg nose-down: level at 0.65 m, the Mid-360's lowest beam (-7 deg) first
+  # meets the floor 5.3 m away, so the floor around the robot (and under an obstacle it
+  # stands next to) is never scanned and the map has no traversable nodes to plan on.
+  # Tilted 20 deg, the field of view spans -27..32 deg and the floor is seen from 1.3 m.
+  rpy_deg: [0.0, 20.0, 0.0]
   hfov_deg: 360.0
   vfov_min_deg: -7.0
   vfov_max_deg: 52.0

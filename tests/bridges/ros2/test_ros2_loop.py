@@ -137,8 +137,12 @@ def test_crawler_loop_goal_plan_motion_actions_services_and_bad_input(tmp_path: 
         bad_goal.pose.orientation.w = math.nan
         goal_pub.publish(bad_goal)
         goal_pub.publish(_goal(1.0, 0.0, frame="odom"))
-        wait_until(lambda: "bad_goal" in _drops(client), 20, "the NaN goal to be counted")
-        assert _drops(client)["unknown_frame"] >= 2  # the cloud and the goal in odom
+        # the status is published periodically: wait for one that has seen both goals
+        wait_until(
+            lambda: "bad_goal" in (d := _drops(client)) and d.get("unknown_frame", 0) >= 2,
+            20,
+            "the NaN goal and the goal in 'odom' (after the cloud in 'elsewhere') to be counted",
+        )
 
         # --- goals are picked on the learned map (saved through ~/save_map) and checked
         # with ~/get_plan first, so the test does not depend on how far the learner has
@@ -233,10 +237,15 @@ def _nav2_actions(client: Client, here: np.ndarray, near: np.ndarray) -> None:
     handle = sent.result()
     assert handle.accepted
     result = client.in_executor(handle.get_result_async)
-    wait_until(lambda: len(feedback) >= 2 or result.done(), 30, "navigate_to_pose feedback")
+
+    # feedback before the first plan carries no distance (0.0): wait for one along a plan
+    def planned() -> list[Any]:
+        return [f.feedback for f in feedback if f.feedback.distance_remaining > 0.0]
+
+    wait_until(lambda: planned() or result.done(), 30, "navigate_to_pose feedback with a plan")
     if not result.done():
-        fb = feedback[-1].feedback
-        assert fb.current_pose.header.frame_id == FRAME and fb.distance_remaining > 0.0
+        fb = planned()[-1]
+        assert fb.current_pose.header.frame_id == FRAME
         assert C.stamp_seconds(fb.navigation_time) > 0.0
         client.in_executor(handle.cancel_goal_async)
         wait_until(result.done, 20, "the canceled result")

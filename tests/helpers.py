@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
 from topo_nav.maps import TopoMap
 
 
@@ -22,3 +26,17 @@ def lattice_map(n: int = 4, spacing: float = 1.0) -> TopoMap:
             if i + 1 < n:
                 m.add_edge(a, a + n, ("pos", "nor", "tra"))
     return m
+
+
+def read_rrd(path: Path) -> dict[str, list[dict[str, Any]]]:
+    """A Rerun recording read back: entity path -> one dict per logged row
+    ({column name: value}), through ``rerun.chunk.RrdReader``."""
+    import rerun as rr
+
+    rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for chunk in rr.chunk.RrdReader(str(path)).stream():
+        batch = chunk.to_record_batch()
+        names = [n for n in batch.schema.names if ":" in n or n in ("stamp", "frame")]
+        for i in range(batch.num_rows):
+            rows[str(chunk.entity_path)].append({n: batch.column(n)[i].as_py() for n in names})
+    return rows

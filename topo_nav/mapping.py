@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from topo_nav.config import Config
 from topo_nav.deletion import DeletionResult, make_deleters
+from topo_nav.deletion.free_area import free_area_of
 from topo_nav.frame import Frame
 from topo_nav.learning.atc_dt import ATCDT
 from topo_nav.maps import TopoMap
@@ -50,8 +51,8 @@ class MapUpdate:
         deleted: (D,) int64 ids of nodes deleted by this frame.
         changed: (C,) int64 ids of surviving older nodes whose position, normal, flags
             or edges changed.
-        free_area: (K, 2) world-xy outline of this frame's free area (``free_area`` or
-            ``both`` mode), else ``None``.
+        free_area: (K, 2) world-xy outline of this frame's free area (computed for
+            viewers in ``visibility`` mode too), ``None`` in ``none`` mode.
         timings_ms: {"sanitize", "learn", "geometry", "deletion", "total"} milliseconds.
     """
 
@@ -183,6 +184,9 @@ class GlobalMapper:
                 neighbours.append(result.neighbour_slots)
                 if result.polygon is not None:
                     polygon = result.polygon
+            if polygon is None and self.config.deletion.mode != "none":
+                # the visibility rule needs no free area, but viewers show it (≈ 1 ms)
+                polygon = free_area_of(clean, self.config.deletion, self.robot)[2]
             refreshed = [self.atc.touched_, self.atc.refreshed_]
             if neighbours:
                 nbrs = np.unique(np.concatenate(neighbours))

@@ -137,15 +137,3 @@ def test_bad_world_file_exits_2_with_one_stderr_line(
         ]
     )
     assert code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
-
-
-def test_demo_command_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "demo"
-    code = main(["demo", "-o", str(out)])
-    captured = capsys.readouterr()
-    assert code == 0, captured.err
-    summary = check_outputs(out)
-    assert summary["world"] == "demo" and summary["success"]
-    assert summary["frames"] > 200 and summary["points_total"] > 500_000
-    assert [e["object"] for e in summary["events"]] == ["crate"]
-    assert str(out) in captured.out

@@ -5,30 +5,18 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from tests.helpers import lattice_map
+from tests.helpers import lattice_map, read_rrd
 from topo_nav.frame import Frame, pose_from_xyyaw
 from topo_nav.robots import load_profile
 from topo_nav.viz import NullViz, Viz, make_viz, subsample
 
 rr = pytest.importorskip("rerun")
-
-
-def _read_back(path: Path) -> dict[str, list[dict[str, Any]]]:
-    """entity path -> one dict per logged row: {column name: value}."""
-    rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for chunk in rr.chunk.RrdReader(str(path)).stream():
-        batch = chunk.to_record_batch()
-        names = [n for n in batch.schema.names if ":" in n or n in ("stamp", "frame")]
-        for i in range(batch.num_rows):
-            rows[str(chunk.entity_path)].append({n: batch.column(n)[i].as_py() for n in names})
-    return rows
 
 
 def _length(rows: list[dict[str, Any]], column: str) -> int:
@@ -58,7 +46,7 @@ def test_rrd_read_back_has_every_entity_with_its_size(tmp_path: Path) -> None:
         viz.log_plan([[0, 0], [1, 0], [1, 1]])
         viz.log_trajectory(np.c_[np.arange(10.0), np.zeros(10), np.zeros(10)])
         viz.log_free_area([[0, 0], [2, 0], [2, 2], [0, 2]])
-    rows = _read_back(path)
+    rows = read_rrd(path)
     assert _length(rows["/world/scan"], "Points3D:positions") == 1000
     assert len([r for r in rows["/world/scan"] if r.get("Points3D:positions")]) == 3
     assert _length(rows["/world/map/global/nodes"], "Points3D:positions") == 16
@@ -88,7 +76,7 @@ def test_two_recordings_coexist(tmp_path: Path) -> None:
     b.log_points("q", np.zeros((7, 3)))
     a.close()
     b.close()
-    ra, rb = _read_back(tmp_path / "a.rrd"), _read_back(tmp_path / "b.rrd")
+    ra, rb = read_rrd(tmp_path / "a.rrd"), read_rrd(tmp_path / "b.rrd")
     assert "/world/p" in ra and "/world/q" not in ra
     assert _length(rb["/world/q"], "Points3D:positions") == 7
 
@@ -115,3 +103,23 @@ def test_importing_viz_does_not_import_rerun() -> None:
     code = "import sys, topo_nav, topo_nav.viz, topo_nav.recordings; print('rerun' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_scoped_views_share_one_recording(tmp_path: Path) -> None:
+    path = tmp_path / "two.rrd"
+    with make_viz(path, "topo-nav-test") as viz:
+        a = viz.scope("crawler")
+        b = viz.scope("diablo", time_offset=100.0)
+        for v, n in ((a, 3), (b, 5)):
+            v.set_time(1.0, frame=0)
+            v.log_points("pts", np.zeros((n, 3)))
+            v.log_scalar("pitch", 1.0)
+        b.close()  # closing a view leaves the recording open
+        a.log_points("late", np.zeros((2, 3)))
+    rows = read_rrd(path)
+    assert _length(rows["/crawler/pts"], "Points3D:positions") == 3
+    assert _length(rows["/diablo/pts"], "Points3D:positions") == 5
+    assert "/crawler/late" in rows and "/plots/diablo/pitch" in rows
+    stamps = {e: {r.get("stamp") for r in rows[e]} for e in ("/crawler/pts", "/diablo/pts")}
+    assert stamps["/crawler/pts"] != stamps["/diablo/pts"]  # diablo's is shifted by 100 s
+    assert isinstance(NullViz().scope("x"), NullViz)

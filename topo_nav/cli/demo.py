@@ -14,14 +14,21 @@ from topo_nav.cli import app
 def demo(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out/demo"),
     seed: Annotated[int, typer.Option(help="Seed of the run.")] = 0,
+    rrd: Annotated[
+        bool, typer.Option("--rrd/--no-rrd", help="Write the Rerun recording demo.rrd.")
+    ] = True,
+    diablo: Annotated[
+        bool, typer.Option("--diablo/--no-diablo", help="Also run DIABLO's local layer.")
+    ] = True,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
 ) -> None:
-    """Drive the crawler through the demo world and write cloud, trajectory, PNG, summary."""
-    from topo_nav.cli.sim import stderr_progress
-    from topo_nav.demo import run_demo
-    from topo_nav.sim.run import summary_lines
+    """The showcase: the crawler maps, plans and replans round a removed crate (ATC-DT,
+    deletion, A*/OMPL), then DIABLO finds small obstacles with attention nodes (GNG-DT).
+    Writes demo.rrd, trajectories.png and summary.json."""
+    from topo_nav.demo import run_demo, summary_lines
 
-    summary = run_demo(out, seed=seed, progress=None if quiet else stderr_progress("demo"))
+    say = None if quiet else (lambda msg: typer.echo(f"demo: {msg}", err=True))
+    summary = run_demo(out, seed=seed, record=rrd, diablo=diablo, progress=say)
     for line in summary_lines(summary, out):
         typer.echo(line)
     if not summary["success"]:

@@ -81,11 +81,11 @@ def build_from_world(
     import numpy as np
 
     from topo_nav.config import write_config
-    from topo_nav.learning.atc_figure import outline_of, plot_map
+    from topo_nav.learning.atc_figure import plot_map
     from topo_nav.learning.atc_world import map_world
     from topo_nav.maps.atomic import write_text_atomic
     from topo_nav.sim import load_world
-    from topo_nav.sim.primitives import solid_of
+    from topo_nav.sim.primitives import outline_of
 
     world = load_world(world_name)
     if robot is not None:
@@ -130,7 +130,7 @@ def build_from_world(
         trajectory=result.source.trajectory,
         free_area=polygon[0],
         deleted=np.array(deleted) if deleted else None,
-        outlines=[outline_of(solid_of(c.old)) for c in result.source.sim.changes],
+        outlines=[outline_of(c.old) for c in result.source.sim.changes],
     )
     return summary
 

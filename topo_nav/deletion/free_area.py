@@ -162,6 +162,20 @@ def free_area_polygon(
     return outline
 
 
+def free_area_of(
+    frame: Frame, params: DeletionParams, robot: RobotProfile
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
+    """This frame's free area (paper 001 §V, steps 1–3): the (N, 2) proximity points, which
+    sectors hold an obstacle point, and the (K, 2) world-xy outline (for viewers)."""
+    px, py, base_z = (float(v) for v in frame.pose[:3, 3])
+    half_span = 0.5 * math.radians(params.span_deg)
+    prox, has_obs = proximity_points(
+        frame.points, px, py, base_z, frame.yaw, half_span, params.sectors,
+        params.band_min, params.band_max, float(robot.sensor.min_range),
+    )  # fmt: skip
+    return prox, has_obs, free_area_polygon(px, py, frame.yaw, half_span, prox)
+
+
 @nb.njit(cache=True)
 def _candidates(st: S.MapState, slots: NDArray[np.int64]) -> NDArray[np.float64]:
     xy = np.empty((slots.shape[0], 2))
@@ -206,21 +220,9 @@ class FreeAreaDeleter:
         """Find this frame's free area and delete the unsupported nodes in it."""
         p = self.params
         self._recent.append(frame.points)
-        px, py, base_z = (float(v) for v in frame.pose[:3, 3])
+        px, py, _ = (float(v) for v in frame.pose[:3, 3])
         yaw = frame.yaw
-        prox, has_obs = proximity_points(
-            frame.points,
-            px,
-            py,
-            base_z,
-            yaw,
-            self.half_span,
-            p.sectors,
-            p.band_min,
-            p.band_max,
-            float(self.robot.sensor.min_range),
-        )
-        polygon = free_area_polygon(px, py, yaw, self.half_span, prox)
+        prox, has_obs, polygon = free_area_of(frame, p, self.robot)
         st = m.state
         # a node of sector k inside the area is nearer than |r_k| / cos(sector width)
         width = 2.0 * self.half_span / p.sectors

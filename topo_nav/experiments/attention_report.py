@@ -157,6 +157,15 @@ def write_outputs(
         write_text_atomic(options.json_out, json.dumps(doc, indent=2) + "\n")
 
 
+def draw_local_map(ax: Any, m: Any) -> None:
+    """A local map from above in the colours of paper 000 Fig. 5: traversable (green),
+    non-traversable (red) and attention (orange) nodes."""
+    pos, trav, att = m.positions, m.traversable, m.attention
+    ax.scatter(pos[trav, 0], pos[trav, 1], s=6, c=GREEN, lw=0, label="traversable")
+    ax.scatter(pos[~trav, 0], pos[~trav, 1], s=9, c=RED, lw=0, label="non-traversable")
+    ax.scatter(pos[att, 0], pos[att, 1], s=14, c=ORANGE, lw=0, label="attention")
+
+
 def plot(
     path: Any, world: Any, results: dict[str, list[RunRecord]], truth: list[score.ProtrusionTruth]
 ) -> None:
@@ -192,10 +201,7 @@ def plot(
             c = final.cell_centres(cells)
             ax.scatter(c[:, 0], c[:, 1], s=2, c=RED, marker="s", lw=0, label="obstacle cell")
         else:
-            pos, trav, att = final.positions, final.traversable, final.attention
-            ax.scatter(pos[trav, 0], pos[trav, 1], s=6, c=GREEN, lw=0, label="traversable")
-            ax.scatter(pos[~trav, 0], pos[~trav, 1], s=9, c=RED, lw=0, label="non-traversable")
-            ax.scatter(pos[att, 0], pos[att, 1], s=14, c=ORANGE, lw=0, label="attention")
+            draw_local_map(ax, final)
         for t in truth:
             ax.add_patch(Polygon(t.footprint, fill=False, ec="k", lw=0.8))
             label_at = t.footprint.mean(axis=0) + np.array([0.0, 0.09])

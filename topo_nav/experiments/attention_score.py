@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +21,7 @@ from numpy.typing import NDArray
 
 from topo_nav.frame import GROUND_ID
 from topo_nav.robots import RobotProfile
+from topo_nav.sim.primitives import outline_of
 
 COVER_MARGIN = 0.05  # m
 FLOOR_MARGIN = 0.15  # m
@@ -39,19 +39,6 @@ class ProtrusionTruth:
     obstacle: bool
 
 
-def _footprint(obj: Any) -> NDArray[np.float64]:
-    from topo_nav.sim.primitives import ConvexSolid, CylinderSolid, solid_of
-
-    solid = solid_of(obj)
-    if isinstance(solid, CylinderSolid):
-        a = np.linspace(0.0, 2.0 * math.pi, 33)[:-1]
-        return np.stack(
-            [solid.cx + solid.radius * np.cos(a), solid.cy + solid.radius * np.sin(a)], 1
-        )
-    assert isinstance(solid, ConvexSolid)
-    return np.asarray(solid.footprint, dtype=np.float64)
-
-
 def protrusions(world: Any, robot: RobotProfile) -> list[ProtrusionTruth]:
     """The world's protrusions with their obstacle status for ``robot``."""
     from topo_nav.learning.gng_embodiment import climbable_step
@@ -60,7 +47,7 @@ def protrusions(world: Any, robot: RobotProfile) -> list[ProtrusionTruth]:
     out = []
     for o in world.objects:
         if getattr(o, "type", "") == "protrusion":
-            out.append(ProtrusionTruth(o.id, _footprint(o), float(o.height), o.height >= step))
+            out.append(ProtrusionTruth(o.id, outline_of(o), float(o.height), o.height >= step))
     return out
 
 
@@ -84,7 +71,7 @@ class ObjectDistance:
         xy = self.lower + ij * _RASTER
         occupied = np.zeros(len(xy), bool)
         for o in world.objects:
-            occupied |= _inside(_footprint(o), xy)
+            occupied |= _inside(outline_of(o), xy)
         self.field = distance_transform_edt(~occupied.reshape(self.shape)) * _RASTER
 
     def __call__(self, xy: NDArray[np.floating]) -> NDArray[np.float64]:

@@ -139,13 +139,13 @@ def run_once(
             if sim.collided or sim.time >= world.time_limit:
                 break
             frame = sim.step(cmd)
-            mapper.process(frame)
+            update = mapper.process(frame)
             cmd = nav.step(frame.pose, frame.stamp)
             x, y, _ = sim.xy_yaw
             driven += math.hypot(x - rows[-1][0], y - rows[-1][1])
             rows.append((x, y, float(i)))
             if viz is not None and viz.enabled:
-                _log_step(viz, frame, sim, mapper, nav, last_plan, condition, run)
+                _log_step(viz, frame, sim, mapper, nav, last_plan, condition, run, update)
                 last_plan = nav.plan
         lengths.append(driven)
         replans = handle.feedback.replans if handle.result is None else handle.result.replans
@@ -185,12 +185,23 @@ def run_once(
 
 
 def _log_step(
-    viz: Any, frame: Any, sim: Any, mapper: Any, nav: Any, last_plan: Any, cond: str, run: int
+    viz: Any,
+    frame: Any,
+    sim: Any,
+    mapper: Any,
+    nav: Any,
+    last_plan: Any,
+    cond: str,
+    run: int,
+    update: Any = None,
 ) -> None:
-    """Rerun: pose every frame; scan and map every 5th; the plan when it changes."""
+    """Rerun: pose (and the free area when the deletion rule made one) every frame; scan
+    and map every 5th; the plan when it changes."""
     k = sim.frame_index
     viz.set_time(frame.stamp, frame=k)
     viz.log_pose(sim.true_pose, sim.profile.footprint)
+    if update is not None and update.free_area is not None:
+        viz.log_free_area(update.free_area, z=0.02)
     if k % 5 == 0:
         viz.log_frame(frame, max_points=5000)
         viz.log_map(mapper.map_, name=f"{cond}/run{run}")

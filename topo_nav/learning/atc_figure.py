@@ -17,19 +17,7 @@ from numpy.typing import NDArray
 from topo_nav.maps import TopoMap
 
 if TYPE_CHECKING:
-    from topo_nav.sim.primitives import Solid
-
-
-def outline_of(solid: Solid) -> NDArray[np.float64]:
-    """(V, 2) xy outline of a simulator solid (a 32-gon for a cylinder)."""
-    from topo_nav.sim.primitives import ConvexSolid
-
-    if isinstance(solid, ConvexSolid):
-        return np.asarray(solid.footprint, dtype=np.float64)
-    a = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
-    return np.column_stack(
-        [solid.cx + solid.radius * np.cos(a), solid.cy + solid.radius * np.sin(a)]
-    )
+    pass
 
 
 def plot_map(

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -14,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from topo_nav.maps.atomic import atomic_open, write_text_atomic
-from topo_nav.sim.primitives import ConvexSolid, CylinderSolid, Primitive, solid_of
+from topo_nav.sim.primitives import Primitive, outline_of
 from topo_nav.sim.world import World
 
 _BIAS = 1 << 20  # voxel index offset so keys of negative coordinates pack as positives
@@ -125,17 +124,6 @@ def write_trajectory(
     return csv_path, json_path
 
 
-def _outline(obj: Primitive) -> NDArray[np.float64]:
-    solid = solid_of(obj)
-    if isinstance(solid, CylinderSolid):
-        a = np.linspace(0.0, 2.0 * math.pi, 33)
-        return np.stack(
-            [solid.cx + solid.radius * np.cos(a), solid.cy + solid.radius * np.sin(a)], 1
-        )
-    assert isinstance(solid, ConvexSolid)
-    return solid.footprint
-
-
 def plot_topdown(
     path: Path,
     world: World,
@@ -178,7 +166,7 @@ def plot_topdown(
     for obj in world.objects:
         now = final_ids.get(obj.id)
         changed = now is None or now != obj
-        poly = _outline(obj)
+        poly = outline_of(obj)
         ax.add_patch(
             Polygon(
                 poly,
@@ -202,9 +190,9 @@ def plot_topdown(
         if obj in world.objects:
             continue
         ax.add_patch(
-            Polygon(_outline(obj), closed=True, fc="#c0392b", ec="#7b241c", alpha=0.45, zorder=1)
+            Polygon(outline_of(obj), closed=True, fc="#c0392b", ec="#7b241c", alpha=0.45, zorder=1)
         )
-        cx, cy = _outline(obj).mean(axis=0)
+        cx, cy = outline_of(obj).mean(axis=0)
         ax.text(cx, cy, f"{obj.id} (after)", ha="center", va="center", fontsize=7)
     colours = plt.get_cmap("tab10")
     for k in sorted(set(task_of_row.tolist()) - {-1}):

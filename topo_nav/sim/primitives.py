@@ -217,6 +217,18 @@ class CylinderSolid:
 Solid = ConvexSolid | CylinderSolid
 
 
+def outline_of(obj: Primitive | Solid, sides: int = 32) -> NDArray[np.float64]:
+    """(V, 2) counter-clockwise xy outline of a primitive or solid (a ``sides``-gon for a
+    cylinder), for drawing and for xy inside tests."""
+    solid = obj if isinstance(obj, (ConvexSolid, CylinderSolid)) else solid_of(obj)
+    if isinstance(solid, ConvexSolid):
+        return np.asarray(solid.footprint, dtype=np.float64)
+    a = np.linspace(0.0, 2.0 * math.pi, sides, endpoint=False)
+    return np.column_stack(
+        [solid.cx + solid.radius * np.cos(a), solid.cy + solid.radius * np.sin(a)]
+    )
+
+
 def _edge_planes(poly: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Outward unit normals (V, 2) and offsets (V,) of a counter-clockwise polygon's edges."""
     edges = np.roll(poly, -1, axis=0) - poly

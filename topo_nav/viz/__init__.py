@@ -51,6 +51,10 @@ class Viz(Protocol):
     def set_time(self, stamp: float, *, frame: int | None = None) -> None:
         """Stamp (s) of what is logged next; ``frame`` also sets the ``frame`` sequence."""
 
+    def scope(self, root: str, *, time_offset: float = 0.0) -> Viz:
+        """The same recording with entities under ``root`` instead of ``world`` (plots
+        under ``plots/<root>``) and stamps shifted by ``time_offset`` (s)."""
+
     def log_frame(self, frame: Frame, max_points: int = 20_000, name: str = "scan") -> None:
         """The frame's points, uniformly subsampled to at most ``max_points``."""
 
@@ -98,6 +102,9 @@ class NullViz:
 
     def set_time(self, stamp: float, *, frame: int | None = None) -> None:
         return None
+
+    def scope(self, root: str, *, time_offset: float = 0.0) -> NullViz:
+        return self
 
     def log_frame(self, frame: Frame, max_points: int = 20_000, name: str = "scan") -> None:
         return None

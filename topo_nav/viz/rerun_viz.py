@@ -4,6 +4,7 @@ from the core). Each ``RerunViz`` owns its own ``rr.RecordingStream`` writing on
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
@@ -77,8 +78,25 @@ class RerunViz:
         self.rec = rr.RecordingStream(app_id, make_default=False, make_thread_default=False)
         self.rec.save(path)
         self._closed = False
+        self._root = "world"
+        self._plots = "plots"
+        self._offset = 0.0
+        self._owner = True
+
+    def scope(self, root: str, *, time_offset: float = 0.0) -> RerunViz:
+        """A view of the same recording whose entities live under ``root`` (instead of
+        ``world``; plots under ``plots/<root>``) and whose stamps are shifted by
+        ``time_offset`` s: several robots or episodes in one recording, one after the
+        other. Closing a view does not close the recording."""
+        view = copy.copy(self)
+        view._root = root
+        view._plots = f"plots/{root}"
+        view._offset = float(time_offset)
+        view._owner = False
+        return view
 
     def set_time(self, stamp: float, *, frame: int | None = None) -> None:
+        stamp = float(stamp) + self._offset
         if stamp >= UNIX_EPOCH_THRESHOLD:
             self.rec.set_time("stamp", timestamp=float(stamp))
         else:
@@ -91,16 +109,18 @@ class RerunViz:
     ) -> None:
         pts = _xyz(points)
         cols = None if colors is None else np.asarray(colors, dtype=np.uint8)
-        self.rec.log(f"world/{name}", rr.Points3D(pts, colors=cols, radii=radius))
+        self.rec.log(f"{self._root}/{name}", rr.Points3D(pts, colors=cols, radii=radius))
 
     def log_frame(self, frame: Frame, max_points: int = 20_000, name: str = "scan") -> None:
         pts = subsample(frame.points, max_points)
-        self.rec.log(f"world/{name}", rr.Points3D(pts, colors=height_colors(pts), radii=0.02))
+        self.rec.log(
+            f"{self._root}/{name}", rr.Points3D(pts, colors=height_colors(pts), radii=0.02)
+        )
 
     def log_map(self, m: TopoMap, name: str = "global") -> None:
         pos = m.positions
         self.rec.log(
-            f"world/map/{name}/nodes",
+            f"{self._root}/map/{name}/nodes",
             rr.Points3D(
                 pos, colors=node_colors(m), radii=0.06, class_ids=m.traversable.astype(np.uint16)
             ),
@@ -109,17 +129,17 @@ class RerunViz:
             pairs = m.edges(topo)
             strips = (pos[pairs] if len(pairs) else np.zeros((0, 2, 3))).astype(np.float32)
             self.rec.log(
-                f"world/map/{name}/edges/{topo}",
+                f"{self._root}/map/{name}/edges/{topo}",
                 rr.LineStrips3D(strips, colors=rgb, radii=0.01 if topo == "pos" else 0.015),
             )
 
     def log_pose(self, pose: ArrayLike, footprint: Footprint | None = None) -> None:
         mat = np.asarray(pose, dtype=np.float64).reshape(4, 4)
         quat = Rotation.from_matrix(mat[:3, :3]).as_quat()  # x y z w
-        self.rec.log("world/robot", rr.Transform3D(translation=mat[:3, 3], quaternion=quat))
+        self.rec.log(f"{self._root}/robot", rr.Transform3D(translation=mat[:3, 3], quaternion=quat))
         if footprint is not None:
             self.rec.log(
-                "world/robot/footprint",
+                f"{self._root}/robot/footprint",
                 rr.Boxes3D(
                     centers=[[0.0, 0.0, 0.5 * footprint.height]],
                     sizes=[[footprint.length, footprint.width, footprint.height]],
@@ -134,22 +154,22 @@ class RerunViz:
         self.rec.log(entity, rr.LineStrips3D([pts], colors=rgb, radii=0.03))
 
     def log_plan(self, plan_xyz: ArrayLike, name: str = "global") -> None:
-        self._strip(f"world/plan/{name}", plan_xyz, PLAN_RGB)
+        self._strip(f"{self._root}/plan/{name}", plan_xyz, PLAN_RGB)
 
     def log_trajectory(self, xyz: ArrayLike, name: str = "driven") -> None:
-        self._strip(f"world/trajectory/{name}", xyz, TRAJECTORY_RGB)
+        self._strip(f"{self._root}/trajectory/{name}", xyz, TRAJECTORY_RGB)
 
     def log_free_area(self, polygon: ArrayLike, z: float = 0.0) -> None:
         pts = _xyz(polygon, z)
         if len(pts):
             pts = np.vstack([pts, pts[:1]])
-        self._strip("world/free_area", pts, FREE_AREA_RGB, z)
+        self._strip(f"{self._root}/free_area", pts, FREE_AREA_RGB, z)
 
     def log_scalar(self, name: str, value: float) -> None:
-        self.rec.log(f"plots/{name}", rr.Scalars(float(value)))
+        self.rec.log(f"{self._plots}/{name}", rr.Scalars(float(value)))
 
     def close(self) -> None:
-        if not self._closed:
+        if self._owner and not self._closed:
             self._closed = True
             self.rec.flush()
             self.rec.disconnect()  # writes the file footer

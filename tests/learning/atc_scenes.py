@@ -28,6 +28,11 @@ PATCHES: list[
 ]
 
 
+# a ceiling over the floor's first 4 m, seen from below: never traversable
+CEILING = ((0.0, -3.0, 2.0), (4.0, 0.0, 0.0), (0.0, 6.0, 0.0), False)
+SENSOR_HEIGHT = 0.8  # m: above the box top, as a real LiDAR that sees the top must be
+
+
 def scene_points(
     rng: np.random.Generator,
     n: int,
@@ -48,16 +53,27 @@ def scene_points(
 
 
 def scene_frames(
-    seed: int, n_frames: int, n_points: int = 3000, noise: float = 0.01
+    seed: int,
+    n_frames: int,
+    n_points: int = 3000,
+    noise: float = 0.01,
+    patches: list | None = None,  # type: ignore[type-arg]
 ) -> list[Frame]:
-    """Frames of the scene from a robot driving along x (stamps 0.1 s apart)."""
+    """Frames of the scene from a robot driving along x (stamps 0.1 s apart), the
+    sensor ``SENSOR_HEIGHT`` above its base."""
     rng = np.random.default_rng(seed)
     frames = []
     for k in range(n_frames):
-        pts, _ = scene_points(rng, n_points, noise)
+        pts, _ = scene_points(rng, n_points, noise, patches)
         x = 0.5 + 6.0 * k / max(n_frames - 1, 1)
+        pose = pose_from_xyyaw(x, -2.0, 0.0)
         frames.append(
-            Frame(points=pts.astype(np.float32), pose=pose_from_xyyaw(x, -2.0, 0.0), stamp=0.1 * k)
+            Frame(
+                points=pts.astype(np.float32),
+                pose=pose,
+                sensor_pose=pose_from_xyyaw(x, -2.0, 0.0, z=SENSOR_HEIGHT),
+                stamp=0.1 * k,
+            )
         )
     return frames
 

@@ -177,3 +177,33 @@ def test_refresh_only_touches_the_two_ring() -> None:
     st = m.state
     got = G.refresh_geometry(st, m.slots_of([ids[0]]), MAX_SLOPE, COS_NOR, MAX_STEP, GAP)
     assert sorted(st.ids[got].tolist()) == ids[:3]
+
+
+@pytest.mark.parametrize(
+    ("sensor_z", "traversable"),
+    [(0.8, False), (3.0, True), (1.98, True)],
+    ids=["ceiling-seen-from-below", "mezzanine-seen-from-above", "edge-on-within-margin"],
+)
+def test_a_flat_slab_is_traversable_only_when_seen_from_above(
+    sensor_z: float, traversable: bool
+) -> None:
+    m = TopoMap(cell_size=0.5)
+    _grid(m, 5, 0.5, lambda x, y: 2.0)  # a flat slab 2 m up
+    st = m.state
+    origin = np.array([1.0, 1.0, sensor_z])
+    G.refresh_geometry(st, G.live_slots(st), MAX_SLOPE, COS_NOR, MAX_STEP, GAP, origin)
+    m.check()
+    assert np.allclose(m.normals[:, 2], 1.0)
+    assert m.traversable.all() == traversable and m.traversable.any() == traversable
+    assert len(m.edges("tra")) == (len(m.edges("pos")) if traversable else 0)
+
+
+def test_a_ramp_rising_above_the_sensor_stays_traversable() -> None:
+    m = TopoMap(cell_size=0.5)
+    t = math.tan(math.radians(15.0))
+    _grid(m, 8, 0.5, lambda x, y: x * t)  # rises to 0.94 m, above a 0.5 m sensor
+    st = m.state
+    origin = np.array([-1.0, 1.5, 0.5])  # before the ramp's foot
+    G.refresh_geometry(st, G.live_slots(st), MAX_SLOPE, COS_NOR, MAX_STEP, GAP, origin)
+    assert (m.positions[:, 2] > 0.6).sum() > 5
+    assert m.traversable.all()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.learning.atc_scenes import scene_frames
+from tests.learning.atc_scenes import CEILING, PATCHES, SENSOR_HEIGHT, scene_frames
 from topo_nav.learning.atc_dt import ATCDT
 from topo_nav.learning.atc_reference import ATCDTReference
 from topo_nav.params.atc_dt import ATCDTParams
@@ -54,8 +54,9 @@ def _compare(atc: ATCDT, ref: ATCDTReference) -> None:
     ("seed", "edge_age_reset", "age_floor", "win_fraction"),
     [(0, 0, 40.0, 0.2), (1, 0, 0.0, 0.0), (2, 1, 10.0, 0.05)],
 )
+@pytest.mark.parametrize("ceiling", [False, True])
 def test_same_map_as_reference_on_a_fixed_seed(
-    seed: int, edge_age_reset: int, age_floor: float, win_fraction: float
+    seed: int, edge_age_reset: int, age_floor: float, win_fraction: float, ceiling: bool
 ) -> None:
     robot = load_profile("crawler")
     params = ATCDTParams(
@@ -66,17 +67,21 @@ def test_same_map_as_reference_on_a_fixed_seed(
     )
     atc = ATCDT(params, robot, seed=seed)
     ref = _reference_for(atc)
-    for frame in scene_frames(seed, n_frames=6, n_points=2000):
+    patches = [*PATCHES, CEILING] if ceiling else None
+    for frame in scene_frames(seed, n_frames=6, n_points=2000, patches=patches):
         idx = atc.sample_indices(len(frame))
         pts = frame.points.astype(np.float64)
-        atc.fit_samples(pts, idx, stamp=frame.stamp)
-        touched = ref.fit_samples(pts, idx)
+        atc.fit_samples(pts, idx, stamp=frame.stamp, origin=frame.origin)
+        touched = ref.fit_samples(pts, idx, frame.origin)
         assert set(atc.map_.state.ids[atc.touched_].tolist()) == touched
         _compare(atc, ref)
     # the run exercised every branch: nodes, edges in all topologies, edge deletions
     assert len(atc.map_) > 50
     assert len(atc.map_.edges("tra")) > 0 and len(atc.map_.edges("nor")) > 0
     assert atc.deleted_edges_ > 0
+    if ceiling:  # the underside rule ran: the ceiling is flat but not traversable
+        above = atc.map_.positions[:, 2] > SENSOR_HEIGHT + 0.5
+        assert above.sum() > 10 and not atc.map_.traversable[above].any()
 
 
 def test_reference_started_from_a_map_continues_identically() -> None:
@@ -93,8 +98,8 @@ def test_reference_started_from_a_map_continues_identically() -> None:
     for frame in frames[2:]:
         idx = atc.sample_indices(len(frame))
         pts = frame.points.astype(np.float64)
-        atc.fit_samples(pts, idx, stamp=frame.stamp)
-        ref.fit_samples(pts, idx)
+        atc.fit_samples(pts, idx, stamp=frame.stamp, origin=frame.origin)
+        ref.fit_samples(pts, idx, frame.origin)
     _compare(atc, ref)
 
 

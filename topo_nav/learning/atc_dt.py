@@ -97,6 +97,7 @@ class ATCDT:
         self.refreshed_: NDArray[np.int64] = np.zeros(0, np.int64)
         self.timings_ms_: dict[str, float] = {}
         self.first_new_id_ = self.map_.next_id
+        self.origin_: NDArray[np.float64] | None = None  # sensor of the last fit (m)
 
     # ------------------------------------------------------------------ derived constants
     @property
@@ -130,7 +131,11 @@ class ATCDT:
         if not np.isfinite(points).all():
             raise FrameError(f"ATC-DT got NaN/Inf points (frame stamp {frame.stamp})")
         return self.fit_samples(
-            points, self.sample_indices(len(points)), stamp=frame.stamp, robot_id=frame.robot_id
+            points,
+            self.sample_indices(len(points)),
+            stamp=frame.stamp,
+            robot_id=frame.robot_id,
+            origin=frame.origin,
         )
 
     def fit_samples(
@@ -140,10 +145,14 @@ class ATCDT:
         *,
         stamp: float = 0.0,
         robot_id: str | None = None,
+        origin: NDArray[np.float64] | None = None,
     ) -> ATCDT:
         """Learn ``points[idx]`` ((P, 3) float64 m, (λ,) int64): the frame-free core of
-        ``partial_fit``, used by the reference-equivalence tests and the bench."""
+        ``partial_fit``, used by the reference-equivalence tests and the bench.
+        ``origin`` (3,) m is the sensor that saw the points: surfaces it sees from below
+        (ceilings) are not traversable; ``None`` leaves the slope as the only rule."""
         m = self.map_
+        self.origin_ = None if origin is None else np.asarray(origin, dtype=np.float64)
         t0 = time.perf_counter()
         m.bump_revision()
         m.reserve(len(idx))
@@ -203,4 +212,5 @@ class ATCDT:
             self.cos_nor,
             float(self.robot.max_step_height),
             self.contour_gap,
+            self.origin_,
         )

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from topo_nav.learning.geometry import UNDERSIDE_MARGIN
 from topo_nav.maps import TopoMap
 from topo_nav.maps import state as S
 
@@ -107,8 +108,14 @@ class ATCDTReference:
             return math.inf
         return abs(float(nsum @ (self.pos[j] - self.pos[i]))) / norm
 
-    def fit_samples(self, points: NDArray[np.float64], idx: NDArray[np.int64]) -> set[int]:
-        """Learn ``points[idx]``; returns the touched node indices."""
+    def fit_samples(
+        self,
+        points: NDArray[np.float64],
+        idx: NDArray[np.int64],
+        origin: NDArray[np.float64] | None = None,
+    ) -> set[int]:
+        """Learn ``points[idx]`` seen from the sensor ``origin`` (3,) m (``None``: slope
+        only); returns the touched node indices."""
         vig2 = self.vigilance * self.vigilance
         touched: set[int] = set()
         for t in idx.tolist():
@@ -167,7 +174,7 @@ class ATCDTReference:
                 del self.edges[s1][j]
                 del self.edges[j][s1]
                 touched.add(j)
-        self.refresh(touched)
+        self.refresh(touched, origin)
         return touched
 
     # ------------------------------------------------------------------ geometry
@@ -193,11 +200,16 @@ class ATCDTReference:
             return _orient_up(_perpendicular(prev, vec[:, 2]))
         return _orient_up(vec[:, 0].copy())
 
-    def refresh(self, touched: set[int]) -> None:
+    def refresh(self, touched: set[int], origin: NDArray[np.float64] | None = None) -> None:
         ring1 = self._ring(touched)
         for i in sorted(ring1):
             self.nor[i] = self._normal(i)
-            self.traversable[i] = abs(self.nor[i, 2]) >= math.cos(self.max_slope)
+            flat = abs(self.nor[i, 2]) >= math.cos(self.max_slope)
+            # an underside (ceiling) lies above the sensor, the sensor behind its plane
+            mu = UNDERSIDE_MARGIN
+            below = origin is not None and self.pos[i, 2] > origin[2] + mu
+            seen_from_below = below and float((origin - self.pos[i]) @ self.nor[i]) < -mu
+            self.traversable[i] = flat and not seen_from_below
         for i in sorted(ring1):
             for j, e in self.edges[i].items():
                 e[0] = self._bits(i, j)

@@ -5,7 +5,7 @@ GNG-DT (local layer). Each kernel works on a set of *slots* (int64 array) and le
 rest of the map alone, so a learner refreshes only what one frame changed:
 
     r1 = with_neighbours(st, touched)            # normals depend on the 1-ring
-    update_normals(st, r1); classify_traversable(st, r1, max_slope)
+    update_normals(st, r1); classify_seen_from(st, r1, max_slope, sensor_origin)
     update_topology_edges(st, r1, cos_nor, max_step)
     update_contour(st, with_neighbours(st, r1), gap)  # contour depends on the ring's tra edges
 
@@ -18,7 +18,8 @@ Definitions (see ``docs/algorithms/atc_dt.md``):
   neighbours (PCA), oriented to +z, unit length. With fewer than two neighbours, or
   neighbours on one line with the node, the plane is undetermined: the node keeps its
   previous normal, made perpendicular to that line when there is one.
-* slope: acos(n·z) (n is +z oriented), radians; traversable iff slope <= max slope.
+* slope: acos(n·z) (n is +z oriented), radians; traversable iff slope <= max slope and,
+  when the sensor origin is known, the node is not an underside seen from below.
 * step between nodes i and j: |n̄·(p_j − p_i)| with n̄ = (n_i + n_j)/‖n_i + n_j‖, the
   height of one node over the mean tangent plane of the pair (m). Zero along a plane or
   a ramp, the box height between a box top and the floor.
@@ -37,6 +38,9 @@ from topo_nav.maps import state as S
 # Below this ratio of middle to largest covariance eigenvalue the points are taken to
 # lie on a line (the plane through them is undetermined).
 _COLLINEAR_RATIO = 1e-6
+# An underside must lie this far (m) above the sensor and behind its plane: a surface at
+# the sensor's own height is seen edge-on, where noise decides the side.
+UNDERSIDE_MARGIN = 0.05
 
 
 @nb.njit(cache=True)
@@ -130,15 +134,38 @@ def update_normals(st: S.MapState, slots: NDArray[np.int64]) -> None:
 @nb.njit(cache=True)
 def classify_traversable(st: S.MapState, slots: NDArray[np.int64], max_slope_rad: float) -> None:
     """Set TRAVERSABLE on the live ``slots`` whose slope acos(n·z) <= ``max_slope_rad``."""
+    classify_seen_from(st, slots, max_slope_rad, np.full(3, np.nan))
+
+
+@nb.njit(cache=True)
+def classify_seen_from(
+    st: S.MapState, slots: NDArray[np.int64], max_slope_rad: float, origin: NDArray[np.float64]
+) -> None:
+    """``classify_traversable``, and not traversable when seen from below by a sensor at
+    ``origin`` (3,) m (all NaN: no sensor, slope only).
+
+    An underside (a ceiling, a table's underside, a mezzanine seen from the floor below)
+    lies above the sensor with the sensor behind its +z-oriented plane: p_z > o_z + μ and
+    (o − p)·n < −μ (μ = ``UNDERSIDE_MARGIN``). The floor, a ramp ahead and a box top
+    below the sensor always have the sensor on their upper side: the rule never touches
+    them.
+    """
     cos_max = np.cos(max_slope_rad)
     clear = np.uint8(~S.TRAVERSABLE & 0xFF)
     rev = st.ctr[S.C_REV]
+    use_origin = np.isfinite(origin).all()
     for i in range(slots.shape[0]):
         s = slots[i]
         if (st.flags[s] & S.ALIVE) == 0:
             continue
         old = st.flags[s]
-        if abs(st.nor[s, 2]) >= cos_max:
+        ok = abs(st.nor[s, 2]) >= cos_max
+        if ok and use_origin and st.pos[s, 2] > origin[2] + UNDERSIDE_MARGIN:
+            side = 0.0
+            for k in range(3):
+                side += (origin[k] - st.pos[s, k]) * st.nor[s, k]
+            ok = side >= -UNDERSIDE_MARGIN
+        if ok:
             st.flags[s] |= S.TRAVERSABLE
         else:
             st.flags[s] &= clear
@@ -275,7 +302,6 @@ def with_neighbours(st: S.MapState, slots: NDArray[np.int64]) -> NDArray[np.int6
     return np.unique(buf[:n])
 
 
-@nb.njit(cache=True)
 def refresh_geometry(
     st: S.MapState,
     touched: NDArray[np.int64],
@@ -283,13 +309,30 @@ def refresh_geometry(
     cos_nor: float,
     max_step: float,
     gap_rad: float,
+    origin: NDArray[np.float64] | None = None,
 ) -> NDArray[np.int64]:
     """Bring normals, traversability, NOR/TRA bits and contour up to date after the
     nodes ``touched`` (moved, added, or their edges changed); returns the slots whose
-    derived state was recomputed (the 2-ring of ``touched``)."""
+    derived state was recomputed (the 2-ring of ``touched``). With the sensor
+    ``origin`` (3,) m of the frame that touched them, undersides seen from below are
+    not traversable (``classify_seen_from``)."""
+    o = np.full(3, np.nan) if origin is None else np.asarray(origin, dtype=np.float64)
+    return _refresh_geometry(st, touched, max_slope_rad, cos_nor, max_step, gap_rad, o)
+
+
+@nb.njit(cache=True)
+def _refresh_geometry(
+    st: S.MapState,
+    touched: NDArray[np.int64],
+    max_slope_rad: float,
+    cos_nor: float,
+    max_step: float,
+    gap_rad: float,
+    origin: NDArray[np.float64],
+) -> NDArray[np.int64]:
     ring1 = with_neighbours(st, touched)
     update_normals(st, ring1)
-    classify_traversable(st, ring1, max_slope_rad)
+    classify_seen_from(st, ring1, max_slope_rad, origin)
     update_topology_edges(st, ring1, cos_nor, max_step)
     ring2 = with_neighbours(st, ring1)
     update_contour(st, ring2, gap_rad)

@@ -3,11 +3,13 @@
 Every field of every config section and of the robot profile is listed with its type,
 default and the description from its dataclass's ``Attributes:`` docstring section, so
 the reference can never drift from the code (``tests/test_parameters_doc.py`` checks the
-file is current and that no field is undocumented). Run: ``python tools/gen_parameters.py``.
+file is current and that no field is undocumented). Run: ``python tools/gen_parameters.py``
+(``--check``: exit 1 when the file is stale instead of writing it).
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import inspect
 import re
@@ -118,10 +120,19 @@ def generate() -> tuple[str, list[str]]:
     return "\n".join(parts), missing
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--check", action="store_true", help="fail when the file is stale")
+    args = parser.parse_args(argv)
     text, missing = generate()
-    OUT.write_text(text, encoding="utf-8")
-    print(f"wrote {OUT}")
+    if args.check:
+        current = OUT.read_text(encoding="utf-8") if OUT.exists() else ""
+        if current != text:
+            print(f"{OUT} is stale: run python tools/gen_parameters.py", file=sys.stderr)
+            return 1
+    else:
+        OUT.write_text(text, encoding="utf-8")
+        print(f"wrote {OUT}")
     if missing:
         print("undocumented fields: " + ", ".join(missing), file=sys.stderr)
         return 1

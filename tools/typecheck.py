@@ -3,7 +3,8 @@
 ``maps/``, ``planners/`` and ``bridges/`` import as ``topo_nav.maps`` and so on
 through setuptools' ``package-dir`` mapping. mypy cannot follow the import hook an
 editable install uses for such a mapping, so this script builds the same layout as a
-tree of symbolic links under ``build/typecheck`` and checks that tree, plus the tests.
+tree of symbolic links under ``build/typecheck`` and checks the package in that tree
+(the tests are linted by ruff, not type-checked).
 """
 
 from __future__ import annotations

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from topo_nav.figures import save_png
+
 DEFAULT_OUT = Path("out/demo")
 CRAWLER_WORLD = "obstacle-removal"
 DIABLO_WORLD = "attention-tiles"
@@ -148,7 +150,6 @@ def _plot(path: Path, world: Any, crawler: Any, diablo: Any, diablo_world: Any) 
     import matplotlib.pyplot as plt
 
     from topo_nav.experiments.plots import draw_world
-    from topo_nav.maps.atomic import atomic_open
 
     panels = 2 if diablo is not None else 1
     fig, axes = plt.subplots(1, panels, figsize=(7.0 * panels, 5.5), squeeze=False)
@@ -175,9 +176,7 @@ def _plot(path: Path, world: Any, crawler: Any, diablo: Any, diablo_world: Any) 
         ax2.set_title(f"DIABLO local map: {len(diablo.final)} nodes, recall "
                       f"{diablo.recall:.2f}, gaze {share:.0f} % of frames")  # fmt: skip
     fig.tight_layout()
-    with atomic_open(path) as fh:
-        fig.savefig(fh, format="png", dpi=110)
-    plt.close(fig)
+    save_png(fig, path, dpi=110)
 
 
 def summary_lines(summary: dict[str, Any], out_dir: Path) -> list[str]:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from topo_nav.errors import TopoNavError
+from topo_nav.figures import save_png
 from topo_nav.maps import TOPOLOGIES, TopoMap
 from topo_nav.maps.atomic import write_bytes_atomic, write_text_atomic
 from topo_nav.planners import Embodiment, PlannerParams
@@ -309,10 +310,7 @@ def write_png(m: TopoMap, path: str | Path, *, title: str | None = None) -> dict
     ax.set_ylabel("y [m]")
     share = 100 * float(trav.mean()) if len(m) else 0.0
     ax.set_title(title or f"{len(m)} nodes, {share:.1f} % traversable, {len(pairs)} tra edges")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
-    plt.close(fig)
-    write_bytes_atomic(path, buf.getvalue())
+    save_png(fig, path, bbox_inches="tight")
     return {"nodes": len(m), "edges": len(pairs)}
 
 

@@ -46,7 +46,7 @@ from topo_nav.bridges.ros2.health import DropCounter
 from topo_nav.bridges.ros2.markers import map_markers
 from topo_nav.bridges.ros2.params import declare
 from topo_nav.command import STOP, Command
-from topo_nav.config import Config
+from topo_nav.config import Config, load_config
 from topo_nav.planners.plan import Plan
 from topo_nav.robots import RobotProfile
 
@@ -58,10 +58,18 @@ class NavNode(Node):
     """The navigation node; ``core`` holds the middleware-free session."""
 
     def __init__(
-        self, *, robot: RobotProfile, config: Config, context: Any = None, **node_kw: Any
+        self,
+        *,
+        robot: RobotProfile,
+        config: Config | None = None,
+        context: Any = None,
+        **node_kw: Any,
     ) -> None:
         super().__init__(NODE_NAME, context=context, **node_kw)
         self.settings = declare(self)
+        if config is None:  # no --config: the ``config`` parameter names the file
+            path = self.settings.config
+            config = load_config(path) if path else Config(robot=robot.name)
         log = self.get_logger()
         self.drops = DropCounter(warn=log.warning, throttle_s=self.settings.log_throttle)
         self.core = BridgeCore(robot=robot, config=config, settings=self.settings, drops=self.drops)

@@ -29,15 +29,16 @@ class NodeSettings:
     Attributes:
         robot_id: name of this robot in maps and status (default ``robot``).
         config: topo-nav YAML config file (``""`` = defaults); its ``planner``,
-            ``navigator``, ``atc_dt``, ... sections configure the core.
+            ``navigator``, ``atc_dt``, ... sections configure the core. Read once at
+            start-up; ``topo-nav ros2 --config FILE`` takes precedence.
         world_frame: frame of the incoming clouds and odometry (FAST-LIO: ``camera_init``);
             messages in another frame are dropped and counted (``unknown_frame``).
         odom_child: what the Odometry pose is the pose of: ``sensor`` (FAST-LIO's body
             frame is the LiDAR/IMU; the base pose is derived through the profile's sensor
             mount) or ``base`` (the base itself).
         pose_tolerance: a cloud is paired with the odometry message whose stamp is within
-            this many seconds of its own (s, default 0.1); otherwise it waits (one slot)
-            or is dropped (``cloud_without_pose``).
+            this many seconds of its own (s, default 0.1); otherwise it waits (at most
+            two clouds are held for late odometry) or is dropped (``cloud_without_pose``).
         planner: registry name of the planner for goals (``planner_id`` of a
             ComputePathToPose goal can select another); ``""`` = the config's.
         markers_period: seconds between map marker publications (only when the map

@@ -32,6 +32,7 @@ import numpy as np
 
 from topo_nav.bench.zenoh_peers import grid_map as _map
 from topo_nav.bench.zenoh_peers import touch as _touch
+from topo_nav.figures import save_png
 
 CHILD = [sys.executable, "-m", "topo_nav.bench.zenoh_peers"]
 PNG = Path("out/bench/zenoh.png")
@@ -326,8 +327,7 @@ def _plot(fig_data: dict[str, Any]) -> None:
         ax[2].text(0.5, 0.5, "soak: full runs only", ha="center")
     fig.tight_layout()
     PNG.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(PNG, dpi=100)
-    plt.close(fig)
+    save_png(fig, PNG, dpi=100)
 
 
 def run(quick: bool) -> dict[str, Any]:

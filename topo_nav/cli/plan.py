@@ -17,6 +17,7 @@ from typing import Annotated, Any
 import typer
 
 from topo_nav.cli import app
+from topo_nav.figures import save_png
 
 
 def parse_point(text: str, option: str) -> tuple[float, ...]:
@@ -37,15 +38,12 @@ def plan_png(
     m: Any, plan: Any, start: tuple[float, ...], goal: tuple[float, ...], out: Path
 ) -> None:
     """Top view: obstacle nodes, traversable nodes and tra edges, the plan, start, goal."""
-    import io
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
-
-    from topo_nav.maps.atomic import write_bytes_atomic
 
     pos, trav = m.positions, m.traversable
     fig, ax = plt.subplots(figsize=(8, 6))
@@ -67,10 +65,7 @@ def plan_png(
         f"{plan.planner}: cost {plan.cost:.2f}, length {plan.length:.2f} m, {len(plan)} nodes"
     )
     ax.legend(loc="best", fontsize=8)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    write_bytes_atomic(out, buf.getvalue())
+    save_png(fig, out, dpi=110, bbox_inches="tight")
 
 
 @app.command()

@@ -70,15 +70,20 @@ def ros2(
         Path | None, typer.Option(help="ROS 2 params YAML (topo_nav: ros__parameters: ...).")
     ] = None,
     config: Annotated[
-        Path | None, typer.Option(help="topo-nav config YAML (learners, planner, navigator).")
+        Path | None,
+        typer.Option(
+            help="topo-nav config YAML (learners, planner, navigator); default: the "
+            "node's 'config' parameter, else the defaults."
+        ),
     ] = None,
 ) -> None:
     """Run the topo-nav ROS 2 node: map cloud_registered + Odometry, plan, drive cmd_vel."""
-    from topo_nav.config import Config, load_config
+    from topo_nav.config import load_config
     from topo_nav.robots import load_profile
 
     profile = load_profile(robot)
-    cfg = load_config(config) if config is not None else Config(robot=robot)
+    # without --config the node reads its ``config`` parameter (the params YAML's)
+    cfg = load_config(config) if config is not None else None
     argv = _ros_args(params, list(ctx.args))
 
     def make(context: Any) -> Any:

@@ -8,7 +8,6 @@ counts over time.
 
 from __future__ import annotations
 
-import io
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -16,7 +15,8 @@ import numpy as np
 from topo_nav.config import Config, write_config
 from topo_nav.experiments import ExperimentOptions
 from topo_nav.experiments import attention_score as score
-from topo_nav.maps.atomic import write_bytes_atomic, write_text_atomic
+from topo_nav.figures import save_png
+from topo_nav.maps.atomic import write_text_atomic
 from topo_nav.robots import RobotProfile
 
 if TYPE_CHECKING:
@@ -238,7 +238,4 @@ def plot(
     ax.set_title("node count", fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout(w_pad=3.0)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    write_bytes_atomic(path, buf.getvalue())
+    save_png(fig, path, dpi=110)

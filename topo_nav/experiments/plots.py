@@ -3,11 +3,10 @@ one panel per condition, every run's return drawn over the world's objects."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 from typing import Any
 
-from topo_nav.maps.atomic import write_bytes_atomic
+from topo_nav.figures import save_png
 from topo_nav.sim.primitives import outline_of
 
 
@@ -104,7 +103,4 @@ def plot_trajectories(
     axes[0][0].set_ylabel("y (m)")
     fig.suptitle(f"{doc['experiment']} on {doc['world']}: {doc['runs']} runs, seed {doc['seed']}")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    write_bytes_atomic(path, buf.getvalue())
+    save_png(fig, path, dpi=100)

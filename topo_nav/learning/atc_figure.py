@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from topo_nav.figures import save_png
 from topo_nav.maps import TopoMap
 
 if TYPE_CHECKING:
@@ -39,8 +40,6 @@ def plot_map(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from topo_nav.maps.atomic import write_bytes_atomic
 
     fig, ax = plt.subplots(figsize=(8, 6), dpi=110)
     pos = m.positions
@@ -93,11 +92,4 @@ def plot_map(
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     ax.grid(True, lw=0.3, alpha=0.5)
     fig.tight_layout()
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    out = Path(path)
-    write_bytes_atomic(out, buf.getvalue())
-    return out
+    return save_png(fig, path)

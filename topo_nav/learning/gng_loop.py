@@ -3,7 +3,7 @@
 One call of ``learn_samples`` runs a frame's samples over the map's raw arrays
 (``topo_nav.maps.state.MapState``) in place. Only the *position* topology is learned
 here; normals, traversability and the ``nor``/``tra`` bits are a per-frame pass
-(``topo_nav.learning.gng_geometry``). The plain-numpy twin of this loop is
+(``topo_nav.learning.geometry`` and ``gng_embodiment``). The plain-numpy twin of this loop is
 ``topo_nav.learning.gng_reference``; both must give the same map on the same samples.
 
 Per sample v (slot allocation, tie-breaking and edge-column order are part of the

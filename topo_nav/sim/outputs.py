@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from topo_nav.figures import save_png
 from topo_nav.maps.atomic import atomic_open, write_text_atomic
 from topo_nav.sim.primitives import Primitive, outline_of
 from topo_nav.sim.world import World
@@ -215,11 +216,7 @@ def plot_topdown(
     ax.set_title(title or world.name, fontsize=10)
     ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    with atomic_open(path) as fh:
-        fh.write(buf.getvalue())
+    save_png(fig, path)
 
 
 def write_json(path: Path, doc: dict[str, Any]) -> None:

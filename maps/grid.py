@@ -140,8 +140,8 @@ def grid_update(st: MapState, s: int) -> None:
     grid_insert(st, s)
 
 
-@nb.njit(cache=True)
-def _scan_cell(
+@nb.njit(cache=True, inline="always")
+def scan_cell(
     st: MapState,
     j: int,
     qx: float,
@@ -151,6 +151,10 @@ def _scan_cell(
     best: NDArray[np.float64],
     bslot: NDArray[np.int64],
 ) -> None:
+    """Fold the nodes filed in hash-table slot ``j`` into the two best squared distances
+    ``best`` (2,) and their slots ``bslot`` (2,) from (qx, qy, qz), skipping slot
+    ``exclude`` (-1: none); ties go to the lower slot. Inlined into the per-sample loops
+    (ATC-DT's winner search calls it directly)."""
     s = st.g_head[j]
     while s >= 0:
         if s != exclude:
@@ -218,12 +222,12 @@ def nearest2(
                     for dz in range(-ring, ring + 1):
                         j = table_find(st.g_keys, pack(cx + dx, cy + dy, cz + dz))
                         if j >= 0:
-                            _scan_cell(st, j, qx, qy, qz, exclude, best, bslot)
+                            scan_cell(st, j, qx, qy, qz, exclude, best, bslot)
                 else:
                     for dz in (-ring, ring):
                         j = table_find(st.g_keys, pack(cx + dx, cy + dy, cz + dz))
                         if j >= 0:
-                            _scan_cell(st, j, qx, qy, qz, exclude, best, bslot)
+                            scan_cell(st, j, qx, qy, qz, exclude, best, bslot)
                         if ring == 0:
                             break
         # every unvisited cell is at least ``ring * cell`` away from q

@@ -31,6 +31,7 @@ from topo_nav.maps.grid import (
     nearest2,
     pack,
     radius,
+    scan_cell,
     table_find,
 )
 from topo_nav.maps.layout import (
@@ -96,6 +97,7 @@ __all__ = [
     "radius",
     "remove_edge",
     "remove_node",
+    "scan_cell",
     "set_edge",
     "table_find",
 ]

@@ -72,33 +72,6 @@ def _refile(st: S.MapState, s: int) -> None:
 
 
 @nb.njit(cache=True, inline="always")
-def _scan(
-    st: S.MapState,
-    j: int,
-    qx: float,
-    qy: float,
-    qz: float,
-    best: NDArray[np.float64],
-    bslot: NDArray[np.int64],
-) -> None:
-    s = st.g_head[j]
-    while s >= 0:
-        dx = st.pos[s, 0] - qx
-        dy = st.pos[s, 1] - qy
-        dz = st.pos[s, 2] - qz
-        d = dx * dx + dy * dy + dz * dz
-        if d < best[0] or (d == best[0] and s < bslot[0]):
-            best[1] = best[0]
-            bslot[1] = bslot[0]
-            best[0] = d
-            bslot[0] = s
-        elif d < best[1] or (d == best[1] and s < bslot[1]):
-            best[1] = d
-            bslot[1] = s
-        s = st.g_next[s]
-
-
-@nb.njit(cache=True, inline="always")
 def winners(
     st: S.MapState,
     qx: float,
@@ -122,7 +95,7 @@ def winners(
             for dz in range(-1, 2):
                 j = S.table_find(st.g_keys, S.pack(cx + dx, cy + dy, cz + dz))
                 if j >= 0:
-                    _scan(st, j, qx, qy, qz, best, bslot)
+                    S.scan_cell(st, j, qx, qy, qz, -1, best, bslot)
     r2 = max_r * max_r
     for i in range(2):
         if best[i] > r2:

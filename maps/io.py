@@ -14,13 +14,13 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from topo_nav.maps import state as S
 from topo_nav.maps.atomic import atomic_open
 from topo_nav.maps.errors import MapFormatError, MapInvariantError
+from topo_nav.maps.nodeset import file_nodes_and_edges
 from topo_nav.maps.topomap import TopoMap
 
 FORMAT_NAME = "topo-nav-map"
@@ -163,20 +163,6 @@ def _expect(header: dict[str, Any], key: str, types: type | tuple[type, ...], wh
     return value
 
 
-@nb.njit(cache=True)
-def _rebuild(
-    st: S.MapState,
-    n: int,
-    edges: NDArray[np.int64],
-    mask: NDArray[np.uint8],
-    age: NDArray[np.int32],
-) -> None:
-    for s in range(n):
-        S.grid_insert(st, s)
-    for e in range(edges.shape[0]):
-        S.set_edge(st, int(edges[e, 0]), int(edges[e, 1]), int(mask[e]), int(age[e]))
-
-
 def load(path: str | Path) -> TopoMap:
     """Read a ``.topomap`` file.
 
@@ -275,7 +261,7 @@ def _load_zip(zf: zipfile.ZipFile, where: str) -> TopoMap:
     st.tomb_revs[:t] = arrays["tombstones"][:, 1]
     st.ctr[S.C_TOMB] = t
     revs = st.rev[:n].copy()
-    _rebuild(st, n, arrays["edges"], arrays["edge_mask"], arrays["edge_age"])
+    file_nodes_and_edges(st, n, arrays["edges"], arrays["edge_mask"], arrays["edge_age"])
     st.rev[:n] = revs  # rebuilding edges must not look like a change
     try:
         m.check()

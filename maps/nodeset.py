@@ -18,13 +18,15 @@ from topo_nav.maps.topomap import TopoMap
 
 
 @nb.njit(cache=True)
-def _file_nodes_and_edges(
+def file_nodes_and_edges(
     st: S.MapState,
     n: int,
     edges: NDArray[np.int64],
     mask: NDArray[np.uint8],
     age: NDArray[np.int32],
 ) -> None:
+    """File slots 0..n-1 in the hash grid and set the (E, 2) slot ``edges`` with their
+    topology ``mask`` and ``age`` (E,): rebuilding a state from arrays."""
     for s in range(n):
         S.grid_insert(st, s)
     for e in range(edges.shape[0]):
@@ -118,7 +120,7 @@ class NodeSet:
         st.ctr[S.C_NEXT_ID] = max(self.next_id, int(self.ids[-1]) + 1 if n else 0)
         st.ctr[S.C_REV] = int(self.revs.max()) if n else 0
         slots = np.searchsorted(self.ids, self.edges.reshape(-1)).reshape(-1, 2)
-        _file_nodes_and_edges(st, n, slots.astype(np.int64), self.edge_mask, self.edge_age)
+        file_nodes_and_edges(st, n, slots.astype(np.int64), self.edge_mask, self.edge_age)
         st.rev[:n] = self.revs  # filing edges must not look like a change
         return m
 

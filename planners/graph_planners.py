@@ -244,7 +244,7 @@ class GraphPlanner:
         """The ``Plan`` of graph path ``path``; with ``first_mile`` the drivable path
         starts at that (off-graph) start."""
         positions = g.pos[path].copy()
-        xy = positions[:, :2]
+        xy = self._drive_xy(m, g, positions[:, :2], None if subgoal else goal.xy)
         if first_mile is not None:
             xy = np.vstack([first_mile.xy[None], xy])
         poses = poses_along(xy, None if subgoal else goal.yaw)
@@ -260,6 +260,17 @@ class GraphPlanner:
             goal=goal.xy.copy(),
             revision=m.revision,
         )
+
+    def _drive_xy(
+        self,
+        m: TopoMap,
+        g: TraversableGraph,
+        xy: NDArray[np.float64],
+        target: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """The (K, 2) m polyline to drive through the node path ``xy``, ending at
+        ``target`` (2,) when it is the exact goal; the graph planners drive the nodes."""
+        return xy
 
 
 class DijkstraPlanner(GraphPlanner):

@@ -12,7 +12,6 @@ otherwise the previous stage's path is kept.
 from __future__ import annotations
 
 import threading
-import time
 from typing import Any
 
 import numpy as np
@@ -24,8 +23,7 @@ from topo_nav.planners.errors import PlannerDependencyError
 from topo_nav.planners.graph import TraversableGraph
 from topo_nav.planners.graph_planners import AStarPlanner
 from topo_nav.planners.params import PlannerParams
-from topo_nav.planners.plan import Embodiment, Plan, polyline_length, poses_along
-from topo_nav.planners.snapping import PoseRequest
+from topo_nav.planners.plan import Embodiment, polyline_length
 
 _MARGIN = 1.0  # m around the path's bounding box covered by the clearance grid
 _SEED_LOCK = threading.Lock()
@@ -58,35 +56,14 @@ class OmplPlanner(AStarPlanner):
         super().__init__(params, embodiment=embodiment)
         _ompl()
 
-    def _make_plan(
+    def _drive_xy(
         self,
         m: TopoMap,
         g: TraversableGraph,
-        path: NDArray[np.int64],
-        cost: float,
-        goal: PoseRequest,
-        subgoal: bool,
-        t0: float,
-        first_mile: PoseRequest | None = None,
-    ) -> Plan:
-        positions = g.pos[path].copy()
-        target = None if subgoal else goal.xy
-        xy = self.smooth(m, g, positions[:, :2], target)
-        if first_mile is not None:
-            xy = np.vstack([first_mile.xy[None], xy])
-        poses = poses_along(xy, None if subgoal else goal.yaw)
-        return Plan(
-            node_ids=g.ids[path].copy(),
-            poses=poses,
-            positions=positions,
-            cost=float(cost),
-            length=polyline_length(poses),
-            planning_time=time.perf_counter() - t0,
-            planner=self.name,
-            subgoal=subgoal,
-            goal=goal.xy.copy(),
-            revision=m.revision,
-        )
+        xy: NDArray[np.float64],
+        target: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        return self.smooth(m, g, xy, target)
 
     def grid(self, m: TopoMap, g: TraversableGraph, pts: NDArray[np.float64]) -> ClearanceGrid:
         """Clearance grid over the bounding box of ``pts`` (N, 2) plus a margin."""

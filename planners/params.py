@@ -37,10 +37,13 @@ class PlannerParams:
     snap_radius: start/goal farther than this (m, default 1) from every traversable
         node are off the map (a goal then goes to the sub-goal).
     first_mile_radius: a start farther than ``snap_radius`` from the graph is joined
-        by a straight "first mile" to the nearest graph node within this distance (m,
-        default 6) whose segment keeps the clearance from every obstacle node; 0 turns
-        it off. The robot stands on ground it cannot see: a LiDAR on top of the body
-        (Mid-360: −7° lowest beam at 0.65 m) first sees the floor ≈ 5 m away.
+        by straight "first miles" to graph nodes within this distance (m, default 6)
+        whose segment keeps the clearance from every obstacle node (up to 4 of every map
+        component, the nearest clear ones); a value not above ``snap_radius`` (e.g. 0)
+        turns it off. The robot stands on ground it has not seen: the crawler's Mid-360,
+        on top of the body at 0.65 m and pitched 20° nose-down, sees the floor from
+        ≈ 1.3 m ahead but only from ≈ 5.6 m abeam and never behind (beyond ≈ 110° from
+        the heading), so floor beside and behind the robot is often unmapped.
     open_frontier: a sub-goal is preferably a contour node at least this far (m, default
         1.0) from every obstacle node, i.e. one that borders unknown space rather than
         the face of an obstacle; 0 takes the nearest contour node of any kind.

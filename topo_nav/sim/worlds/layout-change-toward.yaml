@@ -4,7 +4,8 @@
 # free area in front of the robot, so free-area deletion keeps the stale nodes; the
 # visibility rule deletes them once rays pass through. The return drives around the
 # crate's new position (south), then straight home through the old position.
-# Same room as layout-change (14 x 10 m).
+# Room 14 x 10 m (layout-change's is 14 x 11 m), walls 1 m high, 0.3 m floor tiles with
+# 3 mm roughness; the crate is 3.6 m long (layout-change's 4.6 m).
 name: layout-change-toward
 description: the crate moves towards the robot; its stale nodes hide behind it
 ground: {size: [14.0, 10.0], origin: [-2.0, -5.0], tile: 0.30, roughness: 0.003}

@@ -22,9 +22,12 @@ def demo(
     ] = True,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
 ) -> None:
-    """The showcase: the crawler maps, plans and replans round a removed crate (ATC-DT,
-    deletion, A*/OMPL), then DIABLO finds small obstacles with attention nodes (GNG-DT).
-    Writes demo.rrd, trajectories.png and summary.json."""
+    """The showcase on the simulator: mapping, planning, replanning, attention nodes.
+
+    The crawler maps, plans and replans round a removed crate (ATC-DT, deletion, A* and
+    OMPL), then DIABLO finds small obstacles with attention nodes (GNG-DT). Writes
+    demo.rrd, trajectories.png and summary.json into --out.
+    """
     from topo_nav.demo import run_demo, summary_lines
 
     say = None if quiet else (lambda msg: typer.echo(f"demo: {msg}", err=True))

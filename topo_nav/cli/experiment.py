@@ -26,7 +26,7 @@ def experiment(
     json_out: Annotated[Path | None, typer.Option("--json", help="Result JSON.")] = None,
     png: Annotated[Path | None, typer.Option(help="Figure (default: next to --json).")] = None,
     save_maps: Annotated[
-        Path | None, typer.Option(help="Write every final map as DIR/<condition>-<run>.topomap.")
+        Path | None, typer.Option(help="Write every final map as DIR/CONDITION-RUN.topomap.")
     ] = None,
     rrd: Annotated[Path | None, typer.Option(help="Rerun recording of the runs.")] = None,
     config: Annotated[Path | None, typer.Option(help="topo-nav config YAML.")] = None,

@@ -41,10 +41,11 @@ def sim(
     seed: Annotated[int, typer.Option(help="Seed of the LiDAR pattern and noise.")] = 0,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
 ) -> None:
-    """Drive a world's tasks (straight lines through via points, no planner), apply its
-    events, and write the cloud, trajectory, top-down PNG and summary.json.
+    """Drive a world's tasks with the plain follower (no map, no planner).
 
-    Exit code 1 when the robot collided or missed a goal, 2 on a bad world/profile.
+    Straight lines through the via points, the world's events applied; writes the cloud,
+    the trajectory, a top-down PNG and summary.json. Exit code 1 when the robot collided
+    or missed a goal, 2 on a bad world/profile.
     """
     from topo_nav.sim import load_world
     from topo_nav.sim.run import run_world, summary_lines

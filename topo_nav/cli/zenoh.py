@@ -43,7 +43,7 @@ def _progress(node: Any, stop: threading.Event, every_s: float) -> None:
 @app.command()
 def zenoh(
     robot_id: Annotated[
-        str, typer.Option("--robot-id", help="Robot id (key space topo_nav/<id>/…).")
+        str, typer.Option("--robot-id", help="Robot id (key space topo_nav/ID/…).")
     ],
     robot: Annotated[
         str, typer.Option("--robot", help="Robot profile: crawler, diablo or a YAML file.")
@@ -92,7 +92,7 @@ def zenoh(
 ) -> None:
     """Map, navigate and share maps over Zenoh (peer mode; binds to 127.0.0.1 by default).
 
-    Goals: query topo_nav/<id>/goal with {"x":…, "y":…, "yaw":…, "frame":"map"};
+    Goals: query topo_nav/ID/goal with {"x":…, "y":…, "yaw":…, "frame":"map"};
     the fleet map: query topo_nav/fleet/map (payload: topo_nav.bridges.zenoh.decode_map).
     """
     from topo_nav.bridges.zenoh.node import NodeSetup, ZenohNode

@@ -138,7 +138,9 @@ class Navigator:
         """Start a goal: (x, y), (x, y, yaw) or a 4×4 pose. Preempts the active goal.
 
         A bad goal (NaN, wrong shape, no map yet, farther than ``explore_radius`` from the
-        map, inside an obstacle, unreachable) comes back REJECTED with its reason.
+        map, inside an obstacle, unreachable) comes back REJECTED with its reason. Before
+        the first ``step`` the robot's pose is unknown: the goal stays PENDING, is planned
+        in that ``step`` and, if planning fails then, ends ABORTED with the reason.
         """
         calls: Calls = []
         with self._map_lock, self._lock:

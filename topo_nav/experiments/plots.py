@@ -96,7 +96,7 @@ def plot_trajectories(
         mean, var = summary["path_length"]["mean"], summary["path_length"]["var"]
         stats = "no successful run" if mean is None else f"return {mean:.2f} m (var {var:.3f})"
         red = doc["reduction_pct"].get(cond)
-        extra = f", {red:+.1f} % vs none" if red is not None else ""
+        extra = f", {red:.1f} % shorter than none" if red is not None else ""
         ax.set_title(
             f"{cond}: {stats}{extra}\nsuccess {summary['success']}/{len(runs)}", fontsize=9
         )

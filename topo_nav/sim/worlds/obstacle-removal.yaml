@@ -2,9 +2,10 @@
 # The robot drives from the start around a long crate to a goal behind it; when it
 # arrives (goal_reached 0) the crate is removed and the robot returns to the start.
 # A map that forgets the crate (free-area / visibility deletion) allows the direct
-# 7.0 m return; the detour round the crate's end is ~9.3 m (-25 %). The crate is 5.0 m
-# long so the geometry leaves room for the paper's ratio (12.49 -> 9.85 m, -21.1 %):
-# with a 3.8 m crate a near-optimal detour is only ~20 % longer than the direct return.
+# 7.0 m return; the detour round the crate's end at the planner's clearance is 9.46 m
+# (the direct return is 26.0 % shorter). The crate is 5.0 m long so the geometry leaves
+# room for the paper's ratio (12.49 -> 9.85 m, -21.1 %): with a 3.8 m crate the best
+# detour is 8.64 m, and the direct return only 19 % shorter.
 # Room 12 x 9 m, walls 1 m high, 0.3 m floor tiles with 3 mm roughness.
 name: obstacle-removal
 description: go behind a 5 m crate, the crate is removed, return to the start

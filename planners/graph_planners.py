@@ -153,6 +153,10 @@ class GraphPlanner:
             exclude=exclude,
             open_frontier=self.params.open_frontier,
             nearest=near_g,
+            subgoal_rule=self.params.subgoal_rule,
+            origin_xy=s_req.xy,
+            subgoal_cell=self.params.subgoal_cell,
+            subgoal_min_distance=self.params.subgoal_min_distance,
         )
         hit = (
             ([0] if int(start_nodes.nodes[0]) == dst else [])

@@ -44,9 +44,23 @@ class PlannerParams:
         on top of the body at 0.65 m and pitched 20° nose-down, sees the floor from
         ≈ 1.3 m ahead but only from ≈ 5.6 m abeam and never behind (beyond ≈ 110° from
         the heading), so floor beside and behind the robot is often unmapped.
-    open_frontier: a sub-goal is preferably a contour node at least this far (m, default
-        1.0) from every obstacle node, i.e. one that borders unknown space rather than
-        the face of an obstacle; 0 takes the nearest contour node of any kind.
+    subgoal_rule: how a goal in unknown space picks its sub-goal among the contour nodes
+        of the robot's map component (default ``optimistic``): ``optimistic`` the one
+        with the least robot → node (straight) + node → goal distance, the latter round
+        the known obstacles with unknown space taken as free (``planners/frontier.py``;
+        successive choices agree on one route); ``nearest`` the one nearest to the goal
+        (IEEE Access 2024, with ``open_frontier``), which can flip sides between map
+        updates.
+    subgoal_cell: grid cell edge (m, default 0.2) of the ``optimistic`` rule's distance
+        to the goal (grown to keep the grid within 250 000 cells).
+    subgoal_min_distance: the ``optimistic`` rule passes over contour nodes nearer than
+        this (m, default 1.5) to the robot while there are others: they border floor in
+        the sensor's blind zone round the robot (the pitched Mid-360 sees the floor from
+        ≈ 1.3 m ahead), which driving there does not reveal.
+    open_frontier: with ``subgoal_rule: nearest``, a sub-goal is preferably a contour
+        node at least this far (m, default 1.0) from every obstacle node, i.e. one that
+        borders unknown space rather than the face of an obstacle; 0 takes the nearest
+        contour node of any kind.
     grid_resolution: cell edge (m, default 0.05) of the clearance grid the ``ompl``
         planner smooths against.
     smoothing_margin: the smoothed path keeps ``clearance`` plus this (m, default 0.15)
@@ -65,6 +79,9 @@ class PlannerParams:
     timeout_s: float = 2.0
     snap_radius: float = 1.0
     first_mile_radius: float = 6.0
+    subgoal_rule: str = "optimistic"
+    subgoal_cell: float = 0.2
+    subgoal_min_distance: float = 1.5
     open_frontier: float = 1.0
     grid_resolution: float = 0.05
     smoothing_margin: float = 0.15
@@ -101,6 +118,21 @@ class PlannerParams:
         _check(
             math.isfinite(self.open_frontier) and self.open_frontier >= 0.0,
             "open_frontier",
+            "must be >= 0",
+        )
+        _check(
+            self.subgoal_rule in ("optimistic", "nearest"),
+            "subgoal_rule",
+            f"must be 'optimistic' or 'nearest', got {self.subgoal_rule!r}",
+        )
+        _check(
+            math.isfinite(self.subgoal_cell) and self.subgoal_cell > 0.0,
+            "subgoal_cell",
+            "must be > 0",
+        )
+        _check(
+            math.isfinite(self.subgoal_min_distance) and self.subgoal_min_distance >= 0.0,
+            "subgoal_min_distance",
             "must be >= 0",
         )
         _check(self.grid_resolution > 0.0, "grid_resolution", "must be > 0")

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from topo_nav.planners.errors import GoalOccupied, NoPathFound, StartNotOnMap
+from topo_nav.planners.frontier import optimistic_cost
 from topo_nav.planners.graph import TraversableGraph
 
 # k nearest graph nodes inspected when a z is known or an isolated node is nearest
@@ -186,6 +187,10 @@ def snap_goal(
     exclude: NDArray[np.bool_] | None = None,
     open_frontier: float = 0.0,
     nearest: tuple[float, int] | None = None,
+    subgoal_rule: str = "nearest",
+    origin_xy: NDArray[np.float64] | None = None,
+    subgoal_cell: float = 0.2,
+    subgoal_min_distance: float = 0.0,
 ) -> tuple[int, bool]:
     """(graph index, is_subgoal) of the goal.
 
@@ -193,12 +198,17 @@ def snap_goal(
     2. Else an obstacle node within ``clearance``: ``GoalOccupied``.
     3. Else a node of another component within ``radius``: ``NoPathFound`` (with
        ``explore``, the sub-goal of 4: the map may just have a gap).
-    4. Else the goal is in unknown space: the sub-goal, the contour node of a start
-       component nearest to the goal in xy.
+    4. Else the goal is in unknown space: the sub-goal, a contour node of a start
+       component. ``subgoal_rule="nearest"`` (IEEE Access 2024): the one nearest to the
+       goal in xy; with ``open_frontier`` > 0, candidates at least that far (m) from
+       every obstacle node are preferred when there are any. ``"optimistic"``: the one
+       with the least ``frontier.optimistic_cost`` from ``origin_xy`` (the robot, (2,)
+       m), on a grid of ``subgoal_cell`` m, among those at least
+       ``subgoal_min_distance`` (m) from the robot when there are any; the nearest rule
+       when no candidate reaches the goal through known-free or unknown space.
 
     Nodes flagged in ``exclude`` (graph-index mask: blocked, visited frontiers) are
-    never chosen. With ``open_frontier`` > 0, sub-goal candidates at least that far (m)
-    from every obstacle node are preferred when there are any.
+    never chosen.
     """
     if req.z is None and exclude is None:  # fast path: the nearest node, when reachable
         d1, i1 = nearest if nearest is not None else g.tree().query(req.xy)  # type: ignore[attr-defined]
@@ -233,6 +243,17 @@ def snap_goal(
         raise NoPathFound(f"{where}: every reachable frontier node is excluded")
     frontier = members[g.contour[members]]
     pool = frontier if len(frontier) else members
+    if subgoal_rule == "optimistic" and len(pool) > 1:
+        robot = g.pos[start.nodes[0], :2] if origin_xy is None else origin_xy
+        # a contour node beside the robot borders floor the sensor cannot see from here
+        # (its blind zone); driving there reveals nothing, so it is a last resort
+        away = pool[np.hypot(*(g.pos[pool, :2] - robot).T) >= subgoal_min_distance]
+        cands = away if len(away) else pool
+        cost = optimistic_cost(
+            robot, g.pos[cands, :2], req.xy, g.obstacle_xy, clearance, subgoal_cell
+        )
+        if np.isfinite(cost).any():
+            return int(cands[int(np.argmin(cost))]), True
     if open_frontier > 0.0 and len(pool) and len(g.obstacle_xy):
         # prefer contour nodes that border unknown space over those that border an
         # obstacle (the face of a box is a contour, not a way on)

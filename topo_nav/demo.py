@@ -191,8 +191,11 @@ def summary_lines(summary: dict[str, Any], out_dir: Path) -> list[str]:
         )
     lines.append(f"wrote {out_dir}/ in {summary['wall_time_s']:.0f} s:")
     outs = summary["outputs"]
-    if "rerun" in outs:
-        lines.append(f"  rerun {outs['rerun']}          # the recording (pip: rerun-sdk)")
-    lines.append(f"  {outs['trajectories']}   # both runs from above")
-    lines.append(f"  {out_dir / 'summary.json'}         # the figures")
+    rows = [(f"rerun {outs['rerun']}", "the recording (pip: rerun-sdk)")] if "rerun" in outs else []
+    rows += [
+        (str(outs["trajectories"]), "both runs from above"),
+        (str(out_dir / "summary.json"), "the figures"),
+    ]
+    width = max(len(what) for what, _ in rows)
+    lines += [f"  {what:<{width}}  # {why}" for what, why in rows]
     return lines

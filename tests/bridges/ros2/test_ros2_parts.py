@@ -168,3 +168,30 @@ def test_base_from_sensor_inverts_the_mount() -> None:
     got = base_from_sensor(base @ pitched, mount)
     assert np.allclose(got[:3, :3], base[:3, :3], atol=1e-9)  # level, same heading
     assert np.linalg.norm(got[:2, 3] - base[:2, 3]) < 0.01  # the documented small offset
+
+
+# ----------------------------------------------------------------------------- config
+def test_the_config_parameter_configures_the_core(context: Any, tmp_path: Any) -> None:
+    """Without ``--config`` the node reads the topo-nav YAML named by its ``config``
+    parameter (what a ROS 2 params file sets); a bad file is a one-line config error."""
+    from topo_nav.bridges.ros2.node import NavNode
+
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text("planner:\n  planner: dijkstra\n  alpha: 0.25\n")
+    rclpy.init(args=["test", "--ros-args", "-p", f"config:={cfg}"], context=context)
+    node = NavNode(robot=load_profile("crawler"), context=context)
+    try:
+        assert node.core.config.planner.alpha == 0.25
+        assert node.core.config.planner.planner == "dijkstra"
+    finally:
+        node.destroy_node()
+
+
+def test_a_bad_config_parameter_is_a_config_error(context: Any, tmp_path: Any) -> None:
+    from topo_nav.bridges.ros2.node import NavNode
+
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text("planner:\n  alpha: -1\n")
+    rclpy.init(args=["test", "--ros-args", "-p", f"config:={cfg}"], context=context)
+    with pytest.raises(ConfigError, match="alpha"):
+        NavNode(robot=load_profile("crawler"), context=context)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -40,8 +41,6 @@ def grid_distance_to_goal(
     the grid edge, grown as needed to keep the grid within ``MAX_CELLS``.
     """
     from scipy import ndimage
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
 
     pts = np.vstack([query_xy, goal_xy[None], obstacle_xy]) if len(obstacle_xy) else None
     pts = np.vstack([query_xy, goal_xy[None]]) if pts is None else pts
@@ -64,24 +63,7 @@ def grid_distance_to_goal(
         free = ndimage.distance_transform_edt(~occupied) * cell > clearance
     g_cell = cell_of(goal_xy[None])[0]
     free[g_cell[0], g_cell[1]] = True
-    index = np.full((nx, ny), -1, np.int64)
-    index[free] = np.arange(int(free.sum()))
-    rows, cols, weights = [], [], []
-    for di, dj, w in ((1, 0, 1.0), (0, 1, 1.0), (1, 1, math.sqrt(2.0)), (1, -1, math.sqrt(2.0))):
-        j0, j1 = max(0, -dj), ny - max(0, dj)  # cells (i, j) whose neighbour (i+di, j+dj) exists
-        a = index[0 : nx - di, j0:j1]
-        b = index[di:nx, j0 + dj : j1 + dj]
-        both = (a >= 0) & (b >= 0)
-        rows.append(a[both])
-        cols.append(b[both])
-        weights.append(np.full(int(both.sum()), w * cell))
-    n = int(free.sum())
-    graph = coo_matrix(
-        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-    ).tocsr()
-    from_goal = dijkstra(graph, directed=False, indices=int(index[g_cell[0], g_cell[1]]))
-    grid = np.full((nx, ny), np.inf)
-    grid[free] = from_goal
+    grid = _grid_dijkstra(free, int(g_cell[0]), int(g_cell[1]), float(cell))
     # a query (a graph node, kept at the clearance from obstacles) can fall in a cell
     # the rasterised clearance just blocks: it then enters the grid at a neighbour
     q = cell_of(query_xy)
@@ -93,6 +75,62 @@ def grid_distance_to_goal(
             step = cell * math.hypot(di, dj)
             out = np.minimum(out, grid[i, j] + step)
     return out
+
+
+@nb.njit(cache=True)
+def _grid_dijkstra(free: NDArray[np.bool_], gi: int, gj: int, cell: float) -> NDArray[np.float64]:
+    """(nx, ny) m: 8-connected shortest distance from cell (gi, gj) over ``free`` cells
+    (``inf`` elsewhere); a binary heap of (distance, cell) with lazy deletion."""
+    nx, ny = free.shape
+    dist = np.full((nx, ny), np.inf)
+    cap = 8 * nx * ny + 1
+    heap_d = np.empty(cap)
+    heap_c = np.empty(cap, np.int64)
+    size = 0
+    dist[gi, gj] = 0.0
+    heap_d[0] = 0.0
+    heap_c[0] = gi * ny + gj
+    size = 1
+    di = (1, -1, 0, 0, 1, 1, -1, -1)
+    dj = (0, 0, 1, -1, 1, -1, 1, -1)
+    diag = cell * np.sqrt(2.0)
+    while size > 0:
+        d = heap_d[0]
+        c = heap_c[0]
+        size -= 1  # pop: move the last item to the root and sift it down
+        last_d, last_c = heap_d[size], heap_c[size]
+        k = 0
+        while True:
+            child = 2 * k + 1
+            if child >= size:
+                break
+            if child + 1 < size and heap_d[child + 1] < heap_d[child]:
+                child += 1
+            if heap_d[child] >= last_d:
+                break
+            heap_d[k], heap_c[k] = heap_d[child], heap_c[child]
+            k = child
+        heap_d[k], heap_c[k] = last_d, last_c
+        i, j = c // ny, c % ny
+        if d > dist[i, j]:
+            continue  # a stale entry
+        for n in range(8):
+            a, b = i + di[n], j + dj[n]
+            if a < 0 or a >= nx or b < 0 or b >= ny or not free[a, b]:
+                continue
+            nd = d + (cell if n < 4 else diag)
+            if nd < dist[a, b]:
+                dist[a, b] = nd
+                k = size  # push and sift up
+                size += 1
+                while k > 0:
+                    parent = (k - 1) // 2
+                    if heap_d[parent] <= nd:
+                        break
+                    heap_d[k], heap_c[k] = heap_d[parent], heap_c[parent]
+                    k = parent
+                heap_d[k], heap_c[k] = nd, a * ny + b
+    return dist
 
 
 def optimistic_cost(

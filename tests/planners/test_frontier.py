@@ -91,3 +91,31 @@ def test_contour_nodes_beside_the_robot_are_a_last_resort() -> None:
     assert get_planner("astar", near).plan(m, (2.0, 4.0), (2.0, 9.0)).length == 0.0
     plan = get_planner("astar", far).plan(m, (2.0, 4.0), (2.0, 9.0))
     assert plan.subgoal and plan.length >= 1.5 - 1e-9
+
+
+def test_compiled_grid_dijkstra_equals_scipy_on_a_random_grid() -> None:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from topo_nav.planners.frontier import _grid_dijkstra
+
+    rng = np.random.default_rng(7)
+    free = rng.random((40, 30)) > 0.3
+    free[5, 7] = True
+    got = _grid_dijkstra(free, 5, 7, 0.2)
+    nx, ny = free.shape
+    idx = np.arange(nx * ny).reshape(nx, ny)
+    rows, cols, w = [], [], []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        for i in range(nx):
+            for j in range(ny):
+                a, b = i + di, j + dj
+                if 0 <= a < nx and 0 <= b < ny and free[i, j] and free[a, b]:
+                    rows.append(idx[i, j])
+                    cols.append(idx[a, b])
+                    w.append(0.2 * math.hypot(di, dj))
+    graph = coo_matrix((w, (rows, cols)), shape=(nx * ny, nx * ny)).tocsr()
+    want = dijkstra(graph, directed=False, indices=int(idx[5, 7])).reshape(nx, ny)
+    want[~free] = np.inf
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    assert np.isinf(got).any() and np.isfinite(got).sum() > 100

@@ -36,6 +36,12 @@ log = logging.getLogger(__name__)
 _OBSTACLE_BELOW = 0.5
 
 
+def wants_local_layer(robot: RobotProfile, config: Config) -> bool:
+    """Whether a node runs the local layer for ``robot`` (``navigator.local_layer``)."""
+    mode = config.navigator.local_layer
+    return mode == "on" or (mode == "auto" and robot.pitch.controllable)
+
+
 @dataclass(frozen=True, eq=False)
 class LocalUpdate:
     """What one frame changed in the local layer.

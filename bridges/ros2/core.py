@@ -26,7 +26,9 @@ from topo_nav.bridges.ros2.params import NodeSettings
 from topo_nav.command import STOP, Command
 from topo_nav.config import Config
 from topo_nav.frame import Frame, is_rigid
-from topo_nav.planners.plan import Embodiment, Plan
+from topo_nav.local import wants_local_layer
+from topo_nav.navigator import embodiment_of
+from topo_nav.planners.plan import Plan
 from topo_nav.robots import RobotProfile
 
 #: Odometry messages kept to pair clouds with (FAST-LIO: 10 Hz, so 5 s of history).
@@ -82,7 +84,7 @@ class BridgeCore:
             frame_id=settings.world_frame,
         )
         self.local: Any = None
-        if robot.pitch.controllable:
+        if wants_local_layer(robot, config):
             from topo_nav.local import LocalMapper
 
             self.local = LocalMapper(
@@ -92,11 +94,7 @@ class BridgeCore:
                 robot_id=settings.robot_id,
                 frame_id=settings.world_frame,
             )
-        self.embodiment = Embodiment(
-            half_width=robot.half_width,
-            max_step_height=robot.max_step_height,
-            height=robot.footprint.height,
-        )
+        self.embodiment = embodiment_of(robot)
         self.planner = get_planner(
             settings.planner or None, config.planner, embodiment=self.embodiment
         )

@@ -74,11 +74,11 @@ class ZenohNode:
     """One robot's navigation service on an open Zenoh session (see module docstring)."""
 
     def __init__(self, session: zenoh.Session, setup: NodeSetup) -> None:
+        from topo_nav.local import wants_local_layer
         from topo_nav.mapping import GlobalMapper
         from topo_nav.maps import TopoMap
-        from topo_nav.navigator import Navigator
+        from topo_nav.navigator import Navigator, embodiment_of
         from topo_nav.planners import get_planner
-        from topo_nav.planners.plan import Embodiment
 
         keys.robot_key(setup.robot_id, "alive")  # refuse a bad robot id before anything
         self.setup, self.params, self.session = setup, setup.params, session
@@ -88,17 +88,13 @@ class ZenohNode:
             robot=profile, config=cfg, seed=setup.seed, robot_id=self.robot_id, map_=loaded
         )
         self.local: Any = None
-        if profile.pitch.controllable and setup.world is not None:
+        if wants_local_layer(profile, cfg) and setup.world is not None:
             from topo_nav.local import LocalMapper
 
             self.local = LocalMapper(
                 robot=profile, config=cfg, seed=setup.seed, robot_id=self.robot_id
             )
-        emb = Embodiment(
-            half_width=profile.half_width,
-            max_step_height=profile.max_step_height,
-            height=profile.footprint.height,
-        )
+        emb = embodiment_of(profile)
         self.navigator = Navigator(
             mapper=self.mapper, robot=profile, params=cfg.navigator,
             planner=get_planner(None, cfg.planner, embodiment=emb), local=self.local,

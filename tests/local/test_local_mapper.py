@@ -104,3 +104,18 @@ def test_obstacle_points_are_the_non_traversable_nodes_the_body_can_meet() -> No
     m.add_node([1.0, 1.0, -1.0], traversable=False)  # far below the base
     pts = lm.obstacle_points()
     np.testing.assert_array_equal(pts, m.positions[m.rows_of([low])])
+
+
+@pytest.mark.parametrize(
+    ("mode", "crawler", "diablo"),
+    [("auto", False, True), ("on", True, True), ("off", False, False)],
+)
+def test_which_robots_run_the_local_layer(mode: str, crawler: bool, diablo: bool) -> None:
+    from topo_nav.config import Config
+    from topo_nav.local import wants_local_layer
+    from topo_nav.params.navigation import NavigatorParams
+    from topo_nav.robots import load_profile
+
+    cfg = Config(navigator=NavigatorParams(local_layer=mode))
+    assert wants_local_layer(load_profile("crawler"), cfg) is crawler
+    assert wants_local_layer(load_profile("diablo"), cfg) is diablo

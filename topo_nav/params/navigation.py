@@ -37,6 +37,10 @@ class NavigatorParams:
     local_horizon: local obstacles veto global edges within this path length ahead of
         the robot (m, default 3).
     local_block_s: a vetoed edge stays blocked this long (s, default 10).
+    local_layer: run the GNG-DT local layer (attention, relearning, the local veto) in
+        the ROS 2 and Zenoh nodes: ``auto`` (default) for robots whose body pitch is
+        controllable (DIABLO: the gaze needs it), ``on`` for every robot (the crawler
+        then gets the veto of small obstacles, without a gaze), ``off`` never.
     """
 
     lookahead: float = 0.6
@@ -54,6 +58,7 @@ class NavigatorParams:
     max_frontiers: int = 10
     local_horizon: float = 3.0
     local_block_s: float = 10.0
+    local_layer: str = "auto"
 
     def __post_init__(self) -> None:
         check(self.lookahead > 0.0, "lookahead", "must be > 0")
@@ -71,3 +76,8 @@ class NavigatorParams:
         check(self.last_mile >= 0.0, "last_mile", "must be >= 0")
         check(self.local_horizon > 0.0, "local_horizon", "must be > 0")
         check(self.local_block_s > 0.0, "local_block_s", "must be > 0")
+        check(
+            self.local_layer in ("auto", "on", "off"),
+            "local_layer",
+            f"must be auto, on or off, got {self.local_layer!r}",
+        )

@@ -177,12 +177,15 @@ def test_the_config_parameter_configures_the_core(context: Any, tmp_path: Any) -
     from topo_nav.bridges.ros2.node import NavNode
 
     cfg = tmp_path / "run.yaml"
-    cfg.write_text("planner:\n  planner: dijkstra\n  alpha: 0.25\n")
+    cfg.write_text(
+        "planner:\n  planner: dijkstra\n  alpha: 0.25\nnavigator:\n  local_layer: 'on'\n"
+    )
     rclpy.init(args=["test", "--ros-args", "-p", f"config:={cfg}"], context=context)
     node = NavNode(robot=load_profile("crawler"), context=context)
     try:
         assert node.core.config.planner.alpha == 0.25
         assert node.core.config.planner.planner == "dijkstra"
+        assert node.core.local is not None  # the crawler runs the local layer when asked
     finally:
         node.destroy_node()
 

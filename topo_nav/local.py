@@ -39,7 +39,7 @@ _OBSTACLE_BELOW = 0.5
 def wants_local_layer(robot: RobotProfile, config: Config) -> bool:
     """Whether a node runs the local layer for ``robot`` (``navigator.local_layer``)."""
     mode = config.navigator.local_layer
-    return mode == "on" or (mode == "auto" and robot.pitch.controllable)
+    return mode == "always" or (mode == "auto" and robot.pitch.controllable)
 
 
 @dataclass(frozen=True, eq=False)

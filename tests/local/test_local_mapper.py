@@ -108,7 +108,7 @@ def test_obstacle_points_are_the_non_traversable_nodes_the_body_can_meet() -> No
 
 @pytest.mark.parametrize(
     ("mode", "crawler", "diablo"),
-    [("auto", False, True), ("on", True, True), ("off", False, False)],
+    [("auto", False, True), ("always", True, True), ("never", False, False)],
 )
 def test_which_robots_run_the_local_layer(mode: str, crawler: bool, diablo: bool) -> None:
     from topo_nav.config import Config

@@ -39,8 +39,9 @@ class NavigatorParams:
     local_block_s: a vetoed edge stays blocked this long (s, default 10).
     local_layer: run the GNG-DT local layer (attention, relearning, the local veto) in
         the ROS 2 and Zenoh nodes: ``auto`` (default) for robots whose body pitch is
-        controllable (DIABLO: the gaze needs it), ``on`` for every robot (the crawler
-        then gets the veto of small obstacles, without a gaze), ``off`` never.
+        controllable (DIABLO: the gaze needs it), ``always`` for every robot (the crawler
+        then gets the veto of small obstacles, without a gaze), ``never``. (Not on/off:
+        YAML reads a bare ``on`` as true.)
     """
 
     lookahead: float = 0.6
@@ -77,7 +78,7 @@ class NavigatorParams:
         check(self.local_horizon > 0.0, "local_horizon", "must be > 0")
         check(self.local_block_s > 0.0, "local_block_s", "must be > 0")
         check(
-            self.local_layer in ("auto", "on", "off"),
+            self.local_layer in ("auto", "always", "never"),
             "local_layer",
-            f"must be auto, on or off, got {self.local_layer!r}",
+            f"must be auto, always or never, got {self.local_layer!r}",
         )

@@ -178,7 +178,7 @@ def test_the_config_parameter_configures_the_core(context: Any, tmp_path: Any) -
 
     cfg = tmp_path / "run.yaml"
     cfg.write_text(
-        "planner:\n  planner: dijkstra\n  alpha: 0.25\nnavigator:\n  local_layer: 'on'\n"
+        "planner:\n  planner: dijkstra\n  alpha: 0.25\nnavigator:\n  local_layer: always\n"
     )
     rclpy.init(args=["test", "--ros-args", "-p", f"config:={cfg}"], context=context)
     node = NavNode(robot=load_profile("crawler"), context=context)

@@ -57,9 +57,14 @@ def _segments_ok(
 
 
 @nb.njit(cache=True)
-def _grid_dijkstra(allowed: NDArray[np.bool_], src: int, dst: int) -> NDArray[np.int64]:
-    """Cells (flat indices) of the shortest 8-connected path src → dst over allowed
-    cells (the start cell may be blocked: the robot is already there); empty if none."""
+def grid_distances(
+    allowed: NDArray[np.bool_], src: int, dst: int
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """8-connected shortest distances (in cells; diagonal √2) from flat cell ``src`` over
+    the allowed cells of the (H, W) grid, and each cell's predecessor: (H·W,) each,
+    ``inf`` / -1 where unreached. The source is expanded even when blocked (the robot
+    stands there); with ``dst`` >= 0 the search stops once that cell is settled, with
+    -1 it fills the whole field."""
     h, w = allowed.shape
     n = h * w
     dist = np.full(n, np.inf)
@@ -115,7 +120,15 @@ def _grid_dijkstra(allowed: NDArray[np.bool_], src: int, dst: int) -> NDArray[np
                         keys[p], keys[j] = keys[j], keys[p]
                         vals[p], vals[j] = vals[j], vals[p]
                         j = p
-    if not done[dst]:
+    return dist, pred
+
+
+@nb.njit(cache=True)
+def _grid_dijkstra(allowed: NDArray[np.bool_], src: int, dst: int) -> NDArray[np.int64]:
+    """Cells (flat indices) of the shortest 8-connected path src → dst over allowed
+    cells (the start cell may be blocked: the robot is already there); empty if none."""
+    dist, pred = grid_distances(allowed, src, dst)
+    if not np.isfinite(dist[dst]):
         return np.zeros(0, np.int64)
     count = 0
     v = dst

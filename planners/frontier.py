@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+from topo_nav.planners.clearance import grid_distances
 
 # The grid may not grow beyond this many cells: the cell edge grows instead.
 MAX_CELLS = 250_000
@@ -42,8 +43,7 @@ def grid_distance_to_goal(
     """
     from scipy import ndimage
 
-    pts = np.vstack([query_xy, goal_xy[None], obstacle_xy]) if len(obstacle_xy) else None
-    pts = np.vstack([query_xy, goal_xy[None]]) if pts is None else pts
+    pts = np.vstack([query_xy, goal_xy[None], obstacle_xy.reshape(-1, 2)])
     lo = pts.min(axis=0) - _MARGIN_M
     span = pts.max(axis=0) + _MARGIN_M - lo
     cell = max(cell, math.sqrt(float(span[0] * span[1]) / MAX_CELLS))
@@ -61,9 +61,11 @@ def grid_distance_to_goal(
         # distance from each cell centre to the nearest occupied cell: obstacle nodes lie
         # about V_thv apart on a face, so the gaps between them close too
         free = ndimage.distance_transform_edt(~occupied) * cell > clearance
-    g_cell = cell_of(goal_xy[None])[0]
-    free[g_cell[0], g_cell[1]] = True
-    grid = _grid_dijkstra(free, int(g_cell[0]), int(g_cell[1]), float(cell))
+    gi, gj = cell_of(goal_xy[None])[0].tolist()
+    # the planner's grid search, over the whole field (no target cell); it expands the
+    # goal's cell even when the rasterised clearance blocks it
+    steps, _ = grid_distances(free, gi * ny + gj, -1)
+    grid = steps.reshape(nx, ny) * cell
     # a query (a graph node, kept at the clearance from obstacles) can fall in a cell
     # the rasterised clearance just blocks: it then enters the grid at a neighbour
     q = cell_of(query_xy)
@@ -75,62 +77,6 @@ def grid_distance_to_goal(
             step = cell * math.hypot(di, dj)
             out = np.minimum(out, grid[i, j] + step)
     return out
-
-
-@nb.njit(cache=True)
-def _grid_dijkstra(free: NDArray[np.bool_], gi: int, gj: int, cell: float) -> NDArray[np.float64]:
-    """(nx, ny) m: 8-connected shortest distance from cell (gi, gj) over ``free`` cells
-    (``inf`` elsewhere); a binary heap of (distance, cell) with lazy deletion."""
-    nx, ny = free.shape
-    dist = np.full((nx, ny), np.inf)
-    cap = 8 * nx * ny + 1
-    heap_d = np.empty(cap)
-    heap_c = np.empty(cap, np.int64)
-    size = 0
-    dist[gi, gj] = 0.0
-    heap_d[0] = 0.0
-    heap_c[0] = gi * ny + gj
-    size = 1
-    di = (1, -1, 0, 0, 1, 1, -1, -1)
-    dj = (0, 0, 1, -1, 1, -1, 1, -1)
-    diag = cell * np.sqrt(2.0)
-    while size > 0:
-        d = heap_d[0]
-        c = heap_c[0]
-        size -= 1  # pop: move the last item to the root and sift it down
-        last_d, last_c = heap_d[size], heap_c[size]
-        k = 0
-        while True:
-            child = 2 * k + 1
-            if child >= size:
-                break
-            if child + 1 < size and heap_d[child + 1] < heap_d[child]:
-                child += 1
-            if heap_d[child] >= last_d:
-                break
-            heap_d[k], heap_c[k] = heap_d[child], heap_c[child]
-            k = child
-        heap_d[k], heap_c[k] = last_d, last_c
-        i, j = c // ny, c % ny
-        if d > dist[i, j]:
-            continue  # a stale entry
-        for n in range(8):
-            a, b = i + di[n], j + dj[n]
-            if a < 0 or a >= nx or b < 0 or b >= ny or not free[a, b]:
-                continue
-            nd = d + (cell if n < 4 else diag)
-            if nd < dist[a, b]:
-                dist[a, b] = nd
-                k = size  # push and sift up
-                size += 1
-                while k > 0:
-                    parent = (k - 1) // 2
-                    if heap_d[parent] <= nd:
-                        break
-                    heap_d[k], heap_c[k] = heap_d[parent], heap_c[parent]
-                    k = parent
-                heap_d[k], heap_c[k] = nd, a * ny + b
-    return dist
 
 
 def optimistic_cost(

@@ -93,17 +93,17 @@ def test_contour_nodes_beside_the_robot_are_a_last_resort() -> None:
     assert plan.subgoal and plan.length >= 1.5 - 1e-9
 
 
-def test_compiled_grid_dijkstra_equals_scipy_on_a_random_grid() -> None:
+def test_the_compiled_grid_distance_field_equals_scipy_on_a_random_grid() -> None:
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from topo_nav.planners.frontier import _grid_dijkstra
+    from topo_nav.planners.clearance import grid_distances
 
     rng = np.random.default_rng(7)
     free = rng.random((40, 30)) > 0.3
     free[5, 7] = True
-    got = _grid_dijkstra(free, 5, 7, 0.2)
     nx, ny = free.shape
+    got = grid_distances(free, 5 * ny + 7, -1)[0].reshape(nx, ny) * 0.2
     idx = np.arange(nx * ny).reshape(nx, ny)
     rows, cols, w = [], [], []
     for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):

@@ -141,6 +141,19 @@ def grid_update(st: MapState, s: int) -> None:
 
 
 @nb.njit(cache=True, inline="always")
+def _offer(best: NDArray[np.float64], bslot: NDArray[np.int64], d: float, s: int) -> None:
+    """Fold slot ``s`` at squared distance ``d`` into the two best (ties: lower slot)."""
+    if d < best[0] or (d == best[0] and s < bslot[0]):
+        best[1] = best[0]
+        bslot[1] = bslot[0]
+        best[0] = d
+        bslot[0] = s
+    elif d < best[1] or (d == best[1] and s < bslot[1]):
+        best[1] = d
+        bslot[1] = s
+
+
+@nb.njit(cache=True, inline="always")
 def scan_cell(
     st: MapState,
     j: int,
@@ -162,14 +175,7 @@ def scan_cell(
             dy = st.pos[s, 1] - qy
             dz = st.pos[s, 2] - qz
             d = dx * dx + dy * dy + dz * dz
-            if d < best[0] or (d == best[0] and s < bslot[0]):
-                best[1] = best[0]
-                bslot[1] = bslot[0]
-                best[0] = d
-                bslot[0] = s
-            elif d < best[1] or (d == best[1] and s < bslot[1]):
-                best[1] = d
-                bslot[1] = s
+            _offer(best, bslot, d, s)
         s = st.g_next[s]
 
 
@@ -206,14 +212,7 @@ def nearest2(
                 dy = st.pos[s, 1] - qy
                 dz = st.pos[s, 2] - qz
                 d = dx * dx + dy * dy + dz * dz
-                if d < best[0] or (d == best[0] and s < bslot[0]):
-                    best[1] = best[0]
-                    bslot[1] = bslot[0]
-                    best[0] = d
-                    bslot[0] = s
-                elif d < best[1] or (d == best[1] and s < bslot[1]):
-                    best[1] = d
-                    bslot[1] = s
+                _offer(best, bslot, d, s)
             break
         for dx in range(-ring, ring + 1):
             for dy in range(-ring, ring + 1):

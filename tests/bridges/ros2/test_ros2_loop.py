@@ -147,21 +147,29 @@ def test_crawler_loop_goal_plan_motion_actions_services_and_bad_input(tmp_path: 
         # --- goals are picked on the learned map (saved through ~/save_map) and checked
         # with ~/get_plan first, so the test does not depend on how far the learner has
         # seen nor on which nodes it has connected yet
+        # (a node well inside the seen area: the map's rim is still being learned and
+        # pruned, and a goal cut off from the robot is planned to a sub-goal first)
         here = _sim_xy(client)
-        goal = _plannable_goal(client, tmp_path, here, 1.0, 10.0)
+        goal = _plannable_goal(client, tmp_path, here, 1.5, 5.0)
 
-        # --- goal_pose: a plan, and the robot moves toward the goal
+        # --- goal_pose: a plan to the goal, and the robot moves toward it
         n_plans = len(client.messages["plan"])
         goal_pub.publish(_goal(*goal))
-        wait_until(lambda: len(client.messages["plan"]) > n_plans, 30, "a plan for goal_pose")
-        plan = client.last("plan")
+
+        def to_goal() -> Any:
+            # a sub-goal plan (the map changed since ~/get_plan) is replaced by the plan
+            # to the goal once the learner reconnects it: wait for that one
+            for _, msg in client.messages["plan"][n_plans:]:
+                if np.linalg.norm(C.path_to_matrices(msg)[-1][:2, 3] - goal) < 1e-3:
+                    return msg
+            return None
+
+        plan = wait_until(to_goal, 30, f"a plan for goal_pose {goal}")
         assert plan.header.frame_id == FRAME and len(plan.poses) >= 2
-        end = C.path_to_matrices(plan)[-1][:2, 3]
-        assert np.linalg.norm(end - goal) < 0.6
         d0 = np.linalg.norm(here - goal)
         wait_until(
             lambda: np.linalg.norm(_sim_xy(client) - goal) < d0 - 0.4,
-            60,
+            120,  # ≈ 9 s alone; a loaded CI machine starves the three processes
             f"the robot to approach the goal {goal} from {here}",
         )
         res = client.call(Trigger, "topo_nav/cancel_goal", Trigger.Request())
@@ -204,7 +212,8 @@ def _plannable_goal(
         band = np.flatnonzero((d >= lo) & (d <= hi))
         for i in band[np.argsort(d[band] if nearest else -d[band])][:8]:
             got = client.call(GetPlan, "topo_nav/get_plan", GetPlan.Request(goal=_goal(*pos[i])))
-            if got.plan.poses:
+            # two poses at least: start and goal snapped to one node give the goal alone
+            if len(got.plan.poses) >= 2:
                 assert got.plan.header.frame_id == FRAME
                 assert np.linalg.norm(C.path_to_matrices(got.plan)[-1][:2, 3] - pos[i]) < 0.6
                 return pos[i]

@@ -30,6 +30,8 @@ if TYPE_CHECKING:
     from topo_nav.sim import Primitive, Simulator
     from topo_nav.sim.world import Ground
 
+NEAR_CHANGE = 0.5  # m: an over-deleted node this close to a changed object is "at its foot"
+
 _PROBES = np.array(
     [[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float
 )
@@ -126,7 +128,8 @@ class ChangeScorer:
     its line-of-sight count; at its ``los_frames``-th frame it is *stale* if it is still
     in the map. Every deletion during the run is recorded with the node's last position:
     one within ``surface_tol`` of a surface that never changed (floor, walls, other
-    objects) and not near a changed object is *over-deleted*.
+    objects) and not near a changed object is *over-deleted* (those within
+    ``NEAR_CHANGE`` of a changed object are also counted apart: nodes at its foot).
     """
 
     def __init__(
@@ -245,7 +248,7 @@ class ChangeScorer:
         # planner detour); traversable leftovers are floor nodes at the old object's foot
         blocking = int((~m.traversable[m.rows_of(remaining)]).sum()) if remaining else 0
         heights = m.positions[m.rows_of(remaining), 2] if remaining else np.zeros(0)
-        over, over_walls = self._over_deleted()
+        over, over_walls, over_near = self._over_deleted()
         unchanged_total = self._unchanged_node_count()
         return {
             "changes": [c.object_id for c in self.sim.changes],
@@ -262,18 +265,23 @@ class ChangeScorer:
             "deleted_total": len(self.deleted_positions),
             "over_deleted": over,
             "over_deleted_walls": over_walls,
+            "over_deleted_near_changes": over_near,
             "unchanged_nodes_at_end": unchanged_total,
             "frames": self.frames,
         }
 
-    def _over_deleted(self) -> tuple[int, int]:
+    def _over_deleted(self) -> tuple[int, int, int]:
+        """Deleted nodes that stood on an unchanged surface: all, on walls, and within
+        ``NEAR_CHANGE`` of a changed object (its foot: nodes learned from floor and
+        object samples alike, which the scorer counts as floor)."""
         if not self.deleted_positions:
-            return 0, 0
+            return 0, 0, 0
         pos = np.array([p for _, p in self.deleted_positions])
         unchanged = self._unchanged_objects()
         walls = [o for o in unchanged if type(o).__name__ == "Wall"]
         tol = self.surface_tol
-        near_changed = surface_distance(self._changed_objects(), pos) <= tol
+        to_changed = surface_distance(self._changed_objects(), pos)
+        near_changed = to_changed <= tol
         on_unchanged = (
             np.minimum(
                 surface_distance(unchanged, pos), ground_distance(self.sim.world.ground, pos)
@@ -281,7 +289,8 @@ class ChangeScorer:
             <= tol
         ) & ~near_changed
         on_walls = (surface_distance(walls, pos) <= tol) & ~near_changed
-        return int(on_unchanged.sum()), int(on_walls.sum())
+        at_foot = on_unchanged & (to_changed <= NEAR_CHANGE)
+        return int(on_unchanged.sum()), int(on_walls.sum()), int(at_foot.sum())
 
     def _unchanged_node_count(self) -> int:
         pos = self.mapper.map_.positions

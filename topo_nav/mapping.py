@@ -107,7 +107,7 @@ class GlobalMapper:
         self.atc = ATCDT(
             self.config.atc_dt, robot, seed=seed, frame_id=frame_id, robot_id=robot_id, map_=map_
         )
-        self.deleters = make_deleters(self.config.deletion, robot)
+        self.deleters = make_deleters(self.config.deletion, robot, vigilance=self.atc.vigilance_)
         self.sanitizer = FrameSanitizer(
             min_range=robot.sensor.min_range, max_range=robot.sensor.max_range
         )

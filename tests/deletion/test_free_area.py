@@ -113,3 +113,42 @@ def test_support_comes_from_the_last_frames() -> None:
     assert FreeAreaDeleter(p, CRAWLER).apply(m.copy(), f2).deleted_ids.tolist() == ids
     f3 = Frame(points=wall_pts.astype(np.float32), pose=pose, sensor_pose=sensor, stamp=0.2)
     assert deleter.apply(m, f3).deleted_ids.tolist() == ids
+
+
+def test_a_node_left_floating_over_the_floor_is_deleted_and_corner_nodes_stay() -> None:
+    """The support plane (beyond Eq. 8): floor points within thv_dis do not support a
+    node 13 cm over the floor (where a crate's bottom edge was), points on both sides
+    of its plane do support one lifted off the floor beside a wall (a corner node)."""
+    floating = ((7.0, 0.5, 0.13), UP)
+    corner = ((9.55, -0.5, 0.08), UP)  # 0.35 m from the wall face: no wall point near
+    floor = ((7.0, -1.0, 0.0), UP)
+    wall_face = ((9.9, 0.0, 0.5), FACING_ROBOT)
+    frame = scan([wall(10.0)], seed=3)
+
+    def deleted(params: DeletionParams) -> list[int]:
+        m, ids = node_map([floating, corner, floor, wall_face])
+        got = FreeAreaDeleter(params, CRAWLER).apply(m, frame).deleted_ids.tolist()
+        m.check()
+        return [k for k, i in enumerate(ids) if i in got]
+
+    assert deleted(DeletionParams(mode="free_area")) == [0]
+    # Eq. 8 alone (a plane tolerance of thv_dis) keeps the floating node
+    assert deleted(DeletionParams(mode="free_area", support_off_plane=0.3)) == []
+    # without the two-sides clause the corner node goes too
+    assert deleted(DeletionParams(mode="free_area", support_sides_radius=0.04)) == [0, 1]
+
+
+def test_nodes_above_the_height_band_are_not_judged() -> None:
+    """The free area is free only in its obstacle band: an unsupported node 2 m over
+    the floor (a ceiling seen once, sparse) is not deleted; the same node at 0.5 m is."""
+    low = ((6.0, 0.0, 0.5), FACING_ROBOT)
+    high = ((6.0, 1.0, 2.0), FACING_ROBOT)
+    frame = scan([wall(10.0)], seed=4)
+    m, ids = node_map([low, high])
+    result = FreeAreaDeleter(DeletionParams(mode="free_area"), CRAWLER).apply(m, frame)
+    assert result.deleted_ids.tolist() == [ids[0]]
+    assert ids[1] in m
+    # the node is in view and unsupported: a band reaching it judges (deletes) it
+    m, ids = node_map([low, high])
+    tall = DeletionParams(mode="free_area", band_max=2.5)
+    assert sorted(FreeAreaDeleter(tall, CRAWLER).apply(m, frame).deleted_ids.tolist()) == ids

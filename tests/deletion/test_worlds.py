@@ -12,12 +12,12 @@ import pytest
 
 from topo_nav.config import Config
 from topo_nav.learning.atc_world import WorldMapResult, map_world
-from topo_nav.params.deletion import DeletionParams
+from topo_nav.params.deletion import DeletionMode, DeletionParams
 from topo_nav.sim import load_world
 
 
 @cache
-def run(world: str, mode: str) -> WorldMapResult:
+def run(world: str, mode: DeletionMode) -> WorldMapResult:
     result = map_world(load_world(world), config=Config(deletion=DeletionParams(mode=mode)))
     result.mapper.map_.check()
     return result
@@ -45,18 +45,17 @@ def test_removed_obstacle_leaves_no_node_once_the_robot_is_back_visibility() -> 
     assert c["over_deleted_walls"] == 0, c
 
 
-def test_removed_obstacle_leaves_no_obstacle_node_once_the_robot_is_back_free_area() -> None:
-    """The paper's rule deletes every node that stood for the crate; what it leaves
-    (docs/algorithms/atc_dt.md) are a few floor nodes at the crate's foot, 10–16 cm up,
-    traversable: Eq. 8 finds floor points within thv_dis of them, so they count as
-    supported, and ATC-DT's decaying learning rate moves them down only slowly."""
+def test_removed_obstacle_leaves_no_node_once_the_robot_is_back_free_area() -> None:
+    """The paper's rule with the support plane (docs/algorithms/atc_dt.md §4): Eq. 8
+    alone kept 3–4 floor nodes a run 10–16 cm up at the crate's foot (floor points lie
+    within thv_dis of them); off their plane, those points no longer support them."""
     c = run("obstacle-removal", "free_area").scorer.result()
     assert c["changes"] == ["crate"]
     assert c["stale_candidates"] >= 10
-    assert c["remaining_blocking_at_end"] == 0, c
-    assert c["remaining_at_end"] <= 0.2 * c["stale_candidates"], c
-    assert c["remaining_max_height"] <= 0.2, c
+    assert c["remaining_at_end"] == 0, c
     assert c["over_deleted_walls"] == 0, c
+    # what it over-deletes lies at the crate's foot (learned from floor and crate alike)
+    assert c["over_deleted"] - c["over_deleted_near_changes"] <= 2, c
 
 
 def test_without_deletion_the_removed_obstacle_stays() -> None:

@@ -152,7 +152,8 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
         lines.append(
             f"changes     {', '.join(c['changes'])}: stale {c['stale']}/{c['stale_candidates']} "
             f"({100 * c['stale_fraction']:.1f} %), left at the end {c['remaining_at_end']}, "
-            f"over-deleted {c['over_deleted']} (walls {c['over_deleted_walls']})"
+            f"over-deleted {c['over_deleted']} (walls {c['over_deleted_walls']}, at a "
+            f"changed object's foot {c['over_deleted_near_changes']})"
         )
     lines.append(f"wrote       {s['map']}, {s['config']}, {s['figure']}")
     if not s["success"]:

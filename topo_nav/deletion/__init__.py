@@ -15,11 +15,14 @@ from topo_nav.robots import RobotProfile
 Deleter = FreeAreaDeleter | VisibilityDeleter
 
 
-def make_deleters(params: DeletionParams, robot: RobotProfile) -> list[Deleter]:
-    """The rules ``params.mode`` selects, in the order they run."""
+def make_deleters(
+    params: DeletionParams, robot: RobotProfile, *, vigilance: float | None = None
+) -> list[Deleter]:
+    """The rules ``params.mode`` selects, in the order they run (``vigilance``: the
+    learner's V_thv in m, ``None`` for the robot profile's)."""
     out: list[Deleter] = []
     if params.mode in ("free_area", "both"):
-        out.append(FreeAreaDeleter(params, robot))
+        out.append(FreeAreaDeleter(params, robot, vigilance=vigilance))
     if params.mode in ("visibility", "both"):
         out.append(VisibilityDeleter(params, robot))
     return out

@@ -222,21 +222,37 @@ def build_point_grid(
 
 
 @nb.njit(cache=True)
-def has_point_within(
+def on_surface(
     points: NDArray[np.float32],
     grid: tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32]],
     cell: float,
-    x: float,
-    y: float,
-    z: float,
-    r: float,
+    pos: NDArray[np.float64],
+    nor: NDArray[np.float64],
+    radius: float,
+    off_plane: float,
+    sides_radius: float,
 ) -> bool:
-    """True when some point lies within ``r`` <= ``cell`` (m) of (x, y, z)."""
+    """Whether the points support a node at ``pos`` (3,) with unit normal ``nor`` (3,) (m).
+
+    Supported when a point lies within ``radius`` of the node *and* within ``off_plane``
+    of its tangent plane, or when points lie farther than ``off_plane`` from that plane
+    on both sides within ``sides_radius`` (the node sits in a corner or an edge, where
+    ATC-DT's averaging puts it off every surface). ``off_plane >= radius`` is Eq. 8 of
+    paper 001 alone (any point within ``radius``); so is a normal that is not unit.
+    ``radius`` and ``sides_radius`` must not exceed ``cell``. Stops at the first point
+    that decides.
+    """
     keys, heads, nxt = grid
-    cx = int(np.floor(x / cell))
-    cy = int(np.floor(y / cell))
-    cz = int(np.floor(z / cell))
-    r2 = r * r
+    nn = nor[0] * nor[0] + nor[1] * nor[1] + nor[2] * nor[2]
+    planar = off_plane < radius and abs(nn - 1.0) < 1e-3
+    sides = planar and sides_radius > off_plane
+    cx = int(np.floor(pos[0] / cell))
+    cy = int(np.floor(pos[1] / cell))
+    cz = int(np.floor(pos[2] / cell))
+    r2 = radius * radius
+    s2 = sides_radius * sides_radius
+    above = False
+    below = False
     for dx in range(-1, 2):
         for dy in range(-1, 2):
             for dz in range(-1, 2):
@@ -246,10 +262,23 @@ def has_point_within(
                     continue
                 i = heads[j]
                 while i >= 0:
-                    ex = points[i, 0] - x
-                    ey = points[i, 1] - y
-                    ez = points[i, 2] - z
-                    if ex * ex + ey * ey + ez * ez <= r2:
-                        return True
+                    ex = points[i, 0] - pos[0]
+                    ey = points[i, 1] - pos[1]
+                    ez = points[i, 2] - pos[2]
                     i = nxt[i]
+                    d2 = ex * ex + ey * ey + ez * ez
+                    if not planar:
+                        if d2 <= r2:
+                            return True
+                        continue
+                    h = nor[0] * ex + nor[1] * ey + nor[2] * ez
+                    if d2 <= r2 and abs(h) <= off_plane:
+                        return True
+                    if sides and d2 <= s2:
+                        if h > off_plane:
+                            above = True
+                        elif h < -off_plane:
+                            below = True
+                        if above and below:
+                            return True
     return False

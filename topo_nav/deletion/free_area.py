@@ -11,9 +11,13 @@ Per frame, in world xy, around the robot position p and heading ψ:
 3. q_i = (r_i − p)/‖r_i − p‖; a node h is in the free area iff q_iᵀ(r_i − h) > 0 for
    every sector (Eq. 11) and its bearing lies in the span;
 4. a node in the free area *that the sensor can see* (inside its field of view and
-   range, from the sensor origin) whose nearest input point is farther than thv_dis is
-   deleted (Eq. 8), through a hash grid over the points of the last ``support_frames``
-   frames (one frame of a sparse scan leaves floor nodes without a near point). The paper instead
+   range, from the sensor origin) and no higher than ``band_max`` above the base, whose
+   nearest input point is farther than thv_dis, is deleted (Eq. 8), through a hash grid
+   over the points of the last ``support_frames`` frames (one frame of a sparse scan
+   leaves floor nodes without a near point). Beyond the paper, the support must also
+   lie on the node's tangent plane (``common.on_surface``): a node left 10–16 cm over
+   the floor where an obstacle stood has floor points within thv_dis but none on its
+   plane. The paper instead
    skips nodes nearer than the nearest return (its Fig. 13); with a Mid-360 on a 0.65 m
    mast the nearest floor return is 5.3 m away, which would exempt every obstacle the
    robot passes, while the field-of-view test exempts exactly the floor it cannot see.
@@ -32,8 +36,8 @@ from topo_nav.deletion.common import (
     DeletionResult,
     SensorView,
     build_point_grid,
-    has_point_within,
     live_within_xy,
+    on_surface,
     remove_slots,
 )
 from topo_nav.frame import Frame
@@ -191,15 +195,18 @@ def _unsupported(
     slots: NDArray[np.int64],
     points: NDArray[np.float32],
     grid: tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32]],
+    cell: float,
     thv_dis: float,
+    off_plane: float,
+    sides_radius: float,
 ) -> NDArray[np.int64]:
-    """Slots whose nearest input point is farther than ``thv_dis`` (Eq. 8)."""
+    """Slots no input point supports (Eq. 8 with the support plane, ``on_surface``)."""
     out = np.empty(slots.shape[0], np.int64)
     n = 0
     for i in range(slots.shape[0]):
         s = slots[i]
-        if not has_point_within(
-            points, grid, thv_dis, st.pos[s, 0], st.pos[s, 1], st.pos[s, 2], thv_dis
+        if not on_surface(
+            points, grid, cell, st.pos[s], st.nor[s], thv_dis, off_plane, sides_radius
         ):
             out[n] = s
             n += 1
@@ -207,11 +214,23 @@ def _unsupported(
 
 
 class FreeAreaDeleter:
-    """Paper 001's rule: delete nodes in the free area that no input point supports."""
+    """Paper 001's rule: delete nodes in the free area that no input point supports.
 
-    def __init__(self, params: DeletionParams, robot: RobotProfile) -> None:
+    ``vigilance`` (m) is the learner's V_thv, the default of
+    ``params.support_sides_radius`` (``None``: the robot profile's).
+    """
+
+    def __init__(
+        self, params: DeletionParams, robot: RobotProfile, *, vigilance: float | None = None
+    ) -> None:
         self.params = params
         self.robot = robot
+        sides = params.support_sides_radius
+        if sides is None:
+            sides = vigilance if vigilance is not None else robot.vigilance_m
+        self.sides_radius = float(sides)
+        # one grid serves both radii (the cell scan reaches one cell around the node)
+        self.cell = max(params.thv_dis, self.sides_radius)
         self.half_span = 0.5 * math.radians(params.span_deg)
         self.view = SensorView(robot)
         self._recent: deque[NDArray[np.float32]] = deque(maxlen=params.support_frames)
@@ -220,7 +239,7 @@ class FreeAreaDeleter:
         """Find this frame's free area and delete the unsupported nodes in it."""
         p = self.params
         self._recent.append(frame.points)
-        px, py, _ = (float(v) for v in frame.pose[:3, 3])
+        px, py, base_z = (float(v) for v in frame.pose[:3, 3])
         yaw = frame.yaw
         prox, has_obs, polygon = free_area_of(frame, p, self.robot)
         st = m.state
@@ -231,6 +250,9 @@ class FreeAreaDeleter:
         near = live_within_xy(st, px, py, bound)
         inside = near[in_free_area(_candidates(st, near), px, py, yaw, self.half_span, prox)]
         inside = inside[self.view.visible(st, inside, frame)]
+        # the area is known free only in the band its proximity points came from: a
+        # ceiling over it is not judged (sparse there, Eq. 8 would thin it every frame)
+        inside = inside[st.pos[inside, 2] - base_z <= p.band_max]
         if len(inside) == 0:
             return DeletionResult(
                 np.zeros(0, np.int64),
@@ -240,8 +262,11 @@ class FreeAreaDeleter:
                 counts={"sectors_with_obstacle": int(has_obs.sum())},
             )
         support = np.concatenate(self._recent) if len(self._recent) > 1 else frame.points
-        grid = build_point_grid(support, p.thv_dis)
-        doomed = _unsupported(st, inside, support, grid, p.thv_dis)
+        grid = build_point_grid(support, self.cell)
+        doomed = _unsupported(
+            st, inside, support, grid, self.cell, p.thv_dis, p.support_off_plane,
+            self.sides_radius,
+        )  # fmt: skip
         ids, nbrs = remove_slots(st, doomed)
         return DeletionResult(
             ids,

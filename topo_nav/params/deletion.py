@@ -30,6 +30,14 @@ class DeletionParams:
             deletes floor nodes where the scan is sparse.
         support_frames: Eq. 8 looks for the nearest input point among the points of
             the last this many frames (default 3; 1 = the paper's current frame only).
+        support_off_plane: beyond the paper, a supporting point must also lie within
+            this distance (m) of the node's tangent plane (default 0.05 m, 2.5 σ of a
+            2 cm range noise): a node left floating over the floor where an obstacle
+            stood has floor points within ``thv_dis`` but none on its plane. A value
+            >= ``thv_dis`` is the paper's rule alone.
+        support_sides_radius: ... or points farther than ``support_off_plane`` on
+            both sides of that plane within this distance (m): the node sits in a
+            corner or on an edge (``None``, default: ATC-DT's V_thv).
 
         Visibility (beyond the paper):
         az_bins, el_bins: range-image resolution: ``az_bins`` over 360° of sensor
@@ -64,6 +72,8 @@ class DeletionParams:
     band_max: float = 1.0
     thv_dis: float = 0.3
     support_frames: int = 3
+    support_off_plane: float = 0.05
+    support_sides_radius: float | None = None
     az_bins: int = 720
     el_bins: int = 120
     evidence_range: float = 20.0
@@ -82,6 +92,9 @@ class DeletionParams:
         check(self.band_min < self.band_max, "band_max", "must be > band_min")
         check(self.thv_dis > 0.0, "thv_dis", "must be > 0")
         check(self.support_frames >= 1, "support_frames", "must be >= 1")
+        check(self.support_off_plane > 0.0, "support_off_plane", "must be > 0")
+        if self.support_sides_radius is not None:
+            check(self.support_sides_radius > 0.0, "support_sides_radius", "must be > 0")
         check(self.az_bins >= 8, "az_bins", "must be >= 8")
         check(self.el_bins >= 2, "el_bins", "must be >= 2")
         check(self.evidence_range > 0.0, "evidence_range", "must be > 0")

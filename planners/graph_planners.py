@@ -176,7 +176,10 @@ class GraphPlanner:
                 cancel,
                 t0 + self.params.timeout_s,
             )
-        first = s_req if start_nodes.first_mile else None
+        # a one-node path (start and goal snapped to the same node) still starts at the
+        # robot, as a Nav2 planner's path does: two poses at least
+        lone = len(path) == 1 and float(np.hypot(*(g.pos[path[0], :2] - s_req.xy))) > 1e-6
+        first = s_req if start_nodes.first_mile or lone else None
         return self._make_plan(m, g, path, cost, g_req, subgoal, t0, first)
 
     def _masks(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from topo_nav.planners import (
     available_planners,
     get_planner,
 )
+from topo_nav.planners.graph_planners import GraphPlanner
 
 GRAPH_PLANNERS = ("dijkstra", "astar", "networkx")
 
@@ -152,6 +154,21 @@ def test_a_node_path_ends_with_the_goal_yaw(lattice4: TopoMap) -> None:
     assert plan.node_ids.tolist() == [0, 1, 2, 3]
 
 
+@pytest.mark.parametrize("name", [*GRAPH_PLANNERS, "ompl"])
+def test_start_and_goal_on_one_node_give_a_path_from_the_start(
+    lattice4: TopoMap, name: str
+) -> None:
+    # both snap to node 5 at (1, 1): the path still starts where the robot is
+    plan = get_planner(name, STRICT).plan(lattice4, (1.2, 0.9, 0.0), (1.0, 1.0, 0.5))
+    assert plan.node_ids.tolist() == [5]
+    assert len(plan.poses) >= 2
+    np.testing.assert_allclose(plan.poses[0, :2], [1.2, 0.9])
+    np.testing.assert_allclose(plan.poses[-1], [1.0, 1.0, 0.5], atol=1e-9)
+    # a start exactly on the node is not repeated
+    on = get_planner(name, STRICT).plan(lattice4, (1.0, 1.0, 0.0), (1.0, 1.0, 0.5))
+    assert len(on.poses) == 1
+
+
 def test_registry_lists_the_planners_and_refuses_unknown_names() -> None:
     from topo_nav.planners import InvalidPlanner
 
@@ -164,15 +181,16 @@ def test_registry_lists_the_planners_and_refuses_unknown_names() -> None:
 
 
 def test_planner_params_are_validated() -> None:
-    for bad in (
+    cases: list[dict[str, Any]] = [  # PlannerParams keyword arguments (of mixed types)
         {"alpha": -1.0},
         {"max_slope_deg": 95.0},
         {"snap_radius": 0.0},
         {"clearance": -0.1},
         {"timeout_s": 0.0},
-    ):
+    ]
+    for bad in cases:
         with pytest.raises(ValueError, match=next(iter(bad))):
-            PlannerParams(**bad)  # type: ignore[arg-type]
+            PlannerParams(**bad)
 
 
 def test_an_edge_grazing_an_obstacle_is_left_out() -> None:
@@ -186,23 +204,26 @@ def test_an_edge_grazing_an_obstacle_is_left_out() -> None:
     for u, v in [(a, b), (a, c), (c, b)]:
         m.add_edge(u, v, ("pos", "tra"))
     p = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.3))
+    assert isinstance(p, GraphPlanner)  # path_cost is not part of the Planner protocol
     assert p.plan(m, (0, 0), (1, 0)).node_ids.tolist() == [a, c, b]
-    assert p.path_cost(m, [a, b]) is None  # type: ignore[attr-defined]
+    assert p.path_cost(m, [a, b]) is None
     loose = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.1))
+    assert isinstance(loose, GraphPlanner)
     assert loose.plan(m, (0, 0), (1, 0)).node_ids.tolist() == [a, b]
-    assert loose.path_cost(m, [a, b]) == pytest.approx(1.0)  # type: ignore[attr-defined]
+    assert loose.path_cost(m, [a, b]) == pytest.approx(1.0)
 
 
 def test_path_cost_tracks_the_map(lattice4: TopoMap) -> None:
     p = get_planner("dijkstra", STRICT)
+    assert isinstance(p, GraphPlanner)  # path_cost is not part of the Planner protocol
     path = [0, 1, 2, 3]
-    assert p.path_cost(lattice4, path) == pytest.approx(3.0)  # type: ignore[attr-defined]
-    assert p.path_cost(lattice4, [0, 2]) is None  # type: ignore[attr-defined]  # no edge
+    assert p.path_cost(lattice4, path) == pytest.approx(3.0)
+    assert p.path_cost(lattice4, [0, 2]) is None  # no edge
     lattice4.remove_edge(1, 2)
-    assert p.path_cost(lattice4, path) is None  # type: ignore[attr-defined]
+    assert p.path_cost(lattice4, path) is None
     lattice4.remove_node(3)
-    assert p.path_cost(lattice4, [0, 1]) == pytest.approx(1.0)  # type: ignore[attr-defined]
-    assert p.path_cost(lattice4, [2, 3]) is None  # type: ignore[attr-defined]
+    assert p.path_cost(lattice4, [0, 1]) == pytest.approx(1.0)
+    assert p.path_cost(lattice4, [2, 3]) is None
 
 
 def test_proximity_links_bridge_gaps_in_the_learned_topology() -> None:

@@ -39,7 +39,7 @@ def attribute_docs(cls: type) -> dict[str, str]:
     """Field descriptions from the ``Attributes:`` section of ``cls``'s docstring."""
     doc = inspect.cleandoc(cls.__doc__ or "")
     body = doc.split("Attributes:", 1)[1] if "Attributes:" in doc else doc
-    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    names = {f.name for f in dataclasses.fields(cls)}
     out: dict[str, str] = {}
     current: list[str] = []
     for line in body.splitlines():
@@ -75,12 +75,13 @@ def _default(f: dataclasses.Field[Any]) -> str:
 def table(cls: type, prefix: str, rows: list[str], missing: list[str]) -> None:
     docs = attribute_docs(cls)
     hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    for f in dataclasses.fields(cls):
         if not f.init:
             continue
         tp = hints[f.name]
         if dataclasses.is_dataclass(tp):
-            table(tp, f"{prefix}{f.name}.", rows, missing)  # type: ignore[arg-type]
+            assert isinstance(tp, type)  # a field's type hint: a class, not an instance
+            table(tp, f"{prefix}{f.name}.", rows, missing)
             continue
         desc = docs.get(f.name, "")
         if not desc:
@@ -105,9 +106,10 @@ def generate() -> tuple[str, list[str]]:
                 f"Type `{_type_name(tp)}`, default `{_default(f)}`.\n"
             )
             continue
+        assert isinstance(tp, type)  # a field's type hint: a class, not an instance
         summary = inspect.cleandoc(tp.__doc__ or "").split("\n\n")[0].replace("Attributes:", "")
         rows = ["| field | type | default | meaning |", "|---|---|---|---|"]
-        table(tp, f"{f.name}.", rows, missing)  # type: ignore[arg-type]
+        table(tp, f"{f.name}.", rows, missing)
         parts.append(
             f"## `{f.name}` — {tp.__name__}\n\n{summary.strip()}\n\n" + "\n".join(rows) + "\n"
         )

@@ -1,10 +1,18 @@
-"""Run mypy on the installed layout of topo-nav.
+"""Run mypy on the installed layout of topo-nav, its tests and its tools scripts.
 
 ``maps/``, ``planners/`` and ``bridges/`` import as ``topo_nav.maps`` and so on
 through setuptools' ``package-dir`` mapping. mypy cannot follow the import hook an
 editable install uses for such a mapping, so this script builds the same layout as a
-tree of symbolic links under ``build/typecheck`` and checks the package in that tree
-(the tests are linted by ruff, not type-checked).
+tree of symbolic links under ``build/typecheck`` (put first on ``MYPYPATH``) and runs
+mypy three times, each with the settings in ``pyproject.toml``:
+
+1. the package, ``-p topo_nav``, in that tree;
+2. the tests, ``-p tests``, from the repository root: ``tests`` itself is found through
+   the working directory, every ``topo_nav...`` import it makes resolves to the tree,
+   and ``tools/`` is on ``MYPYPATH`` too for the tests that import a script;
+3. the scripts in ``tools/``, given as files.
+
+The exit status is non-zero when any of the three reports an error.
 """
 
 from __future__ import annotations
@@ -34,19 +42,22 @@ def build_tree() -> Path:
     return tree
 
 
+def mypy(env: dict[str, str], *targets: str) -> int:
+    cmd = [sys.executable, "-m", "mypy", "--config-file", str(ROOT / "pyproject.toml"), *targets]
+    print("$ mypy " + " ".join(targets), flush=True)
+    return subprocess.call(cmd, cwd=ROOT, env=env)
+
+
 def main() -> int:
     tree = build_tree()
-    env = dict(os.environ, MYPYPATH=str(tree))
-    cmd = [
-        sys.executable,
-        "-m",
-        "mypy",
-        "--config-file",
-        str(ROOT / "pyproject.toml"),
-        "-p",
-        "topo_nav",
+    env = dict(os.environ, MYPYPATH=os.pathsep.join([str(tree), str(ROOT / "tools")]))
+    scripts = [str(path.relative_to(ROOT)) for path in sorted((ROOT / "tools").glob("*.py"))]
+    status = [
+        mypy(env, "-p", "topo_nav"),
+        mypy(env, "-p", "tests"),
+        mypy(env, *scripts),
     ]
-    return subprocess.call(cmd, cwd=ROOT, env=env)
+    return next((code for code in status if code != 0), 0)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,8 @@ import pytest
 
 from tests.deletion.scenes import CRAWLER, crate, node_map, scan, wall
 from topo_nav.deletion.visibility import HIT, MISS, NONE, VisibilityDeleter
+from topo_nav.frame import Frame
+from topo_nav.maps import TopoMap
 from topo_nav.params.deletion import DeletionParams
 from topo_nav.sim.primitives import Wall
 
@@ -15,7 +17,8 @@ FACING_ROBOT = (-1.0, 0.0, 0.0)
 P = DeletionParams(mode="visibility")
 
 
-def _evidence(m, frame, deleter=None):  # type: ignore[no-untyped-def]
+def _evidence(m: TopoMap, frame: Frame, deleter: VisibilityDeleter | None = None) -> list[int]:
+    """NONE / HIT / MISS for every node of ``m``, in ``m.ids`` order."""
     deleter = deleter or VisibilityDeleter(P, CRAWLER)
     slots, ev = deleter.evidence(m, frame)
     by_id = dict(zip(m.state.ids[slots].tolist(), ev.tolist(), strict=True))

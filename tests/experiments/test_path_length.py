@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -29,7 +30,7 @@ def test_an_unknown_experiment_or_condition_is_one_line_exit_2(
 
 
 @pytest.fixture(scope="module")
-def one_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:  # type: ignore[type-arg]
+def one_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
     out = tmp_path_factory.mktemp("experiment")
     doc = get_experiment("obstacle-removal")(
         ExperimentOptions(
@@ -43,7 +44,7 @@ def one_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:  # t
     return doc, out
 
 
-def test_deletion_returns_shorter_than_no_deletion(one_run: tuple[dict, Path]) -> None:  # type: ignore[type-arg]
+def test_deletion_returns_shorter_than_no_deletion(one_run: tuple[dict[str, Any], Path]) -> None:
     doc, _ = one_run
     none, deletion = doc["conditions"]["none"], doc["conditions"]["free_area"]
     assert none["success"] == 1 and deletion["success"] == 1, (none["failed"], deletion["failed"])
@@ -54,7 +55,7 @@ def test_deletion_returns_shorter_than_no_deletion(one_run: tuple[dict, Path]) -
     assert doc["reduction_pct"]["free_area"] > 10.0
 
 
-def test_the_outputs_are_written(one_run: tuple[dict, Path]) -> None:  # type: ignore[type-arg]
+def test_the_outputs_are_written(one_run: tuple[dict[str, Any], Path]) -> None:
     doc, out = one_run
     on_disk = json.loads((out / "or.json").read_text())
     assert on_disk["experiment"] == "obstacle-removal" and on_disk["seed"] == 0

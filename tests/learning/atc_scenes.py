@@ -14,10 +14,11 @@ from numpy.typing import NDArray
 
 from topo_nav.frame import Frame, pose_from_xyyaw
 
+Vec3 = tuple[float, float, float]
+Patch = tuple[Vec3, Vec3, Vec3, bool]
+
 # (origin, u edge, v edge, traversable) of each patch, metres
-PATCHES: list[
-    tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float], bool]
-] = [
+PATCHES: list[Patch] = [
     ((0.0, -3.0, 0.0), (8.0, 0.0, 0.0), (0.0, 6.0, 0.0), True),  # floor
     ((3.0, -0.5, 0.4), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), True),  # box top (0.4 m high)
     ((3.0, -0.5, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.4), False),  # box side y-
@@ -29,7 +30,7 @@ PATCHES: list[
 
 
 # a ceiling over the floor's first 4 m, seen from below: never traversable
-CEILING = ((0.0, -3.0, 2.0), (4.0, 0.0, 0.0), (0.0, 6.0, 0.0), False)
+CEILING: Patch = ((0.0, -3.0, 2.0), (4.0, 0.0, 0.0), (0.0, 6.0, 0.0), False)
 SENSOR_HEIGHT = 0.8  # m: above the box top, as a real LiDAR that sees the top must be
 
 
@@ -37,7 +38,7 @@ def scene_points(
     rng: np.random.Generator,
     n: int,
     noise: float = 0.01,
-    patches: list | None = None,  # type: ignore[type-arg]
+    patches: list[Patch] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """(n, 3) points on the scene's patches (area-weighted) and (n,) traversable truth."""
     patches = PATCHES if patches is None else patches
@@ -57,7 +58,7 @@ def scene_frames(
     n_frames: int,
     n_points: int = 3000,
     noise: float = 0.01,
-    patches: list | None = None,  # type: ignore[type-arg]
+    patches: list[Patch] | None = None,
 ) -> list[Frame]:
     """Frames of the scene from a robot driving along x (stamps 0.1 s apart), the
     sensor ``SENSOR_HEIGHT`` above its base."""
@@ -78,6 +79,6 @@ def scene_frames(
     return frames
 
 
-def ramp_patch(slope_deg: float) -> tuple:  # type: ignore[type-arg]
+def ramp_patch(slope_deg: float) -> Patch:
     t = math.tan(math.radians(slope_deg))
     return ((0.0, 0.0, 0.0), (2.0, 0.0, 2.0 * t), (0.0, 2.0, 0.0), slope_deg <= 20.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ MAX_STEP = 0.05
 GAP = math.radians(135.0)
 
 
-def _grid(m: TopoMap, n: int, spacing: float, z_of) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _grid(m: TopoMap, n: int, spacing: float, z_of: Callable[[float, float], float]) -> np.ndarray:
     """Add an n×n 8-connected patch (ids returned as an (n, n) array)."""
     ids = np.empty((n, n), np.int64)
     for i in range(n):

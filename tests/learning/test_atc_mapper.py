@@ -14,13 +14,14 @@ from topo_nav.frame import Frame, pose_from_xyyaw
 from topo_nav.learning.atc_dt import ATCDT
 from topo_nav.mapping import GlobalMapper, MapUpdate
 from topo_nav.params.atc_dt import ATCDTParams
-from topo_nav.params.deletion import DeletionParams
+from topo_nav.params.deletion import DeletionMode, DeletionParams
 from topo_nav.robots import load_profile
+from topo_nav.sim.primitives import Primitive
 
 ROBOT = load_profile("crawler")
 
 
-def _mapper(mode: str = "visibility", seed: int = 0, samples: int = 1000) -> GlobalMapper:
+def _mapper(mode: DeletionMode = "visibility", seed: int = 0, samples: int = 1000) -> GlobalMapper:
     cfg = Config(atc_dt=ATCDTParams(samples_per_frame=samples), deletion=DeletionParams(mode=mode))
     return GlobalMapper(robot=ROBOT, config=cfg, seed=seed)
 
@@ -150,7 +151,7 @@ def test_update_sets_are_exactly_what_changed() -> None:
     g = _mapper(mode="both", samples=2000)
     for k in range(16):
         # the crate is there for 6 frames, then gone: its nodes get deleted
-        objects = [crate(4.0), wall(9.0)] if k < 6 else [wall(9.0)]
+        objects: list[Primitive] = [crate(4.0), wall(9.0)] if k < 6 else [wall(9.0)]
         f = scan(objects, x=0.1 * k, n_rays=30_000, seed=k, stamp=0.1 * k)
         before = g.map_.revision
         up = g.process(f)

@@ -3,8 +3,11 @@ against a brute-force O(N·P) evaluation, and the stored flag."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from tests.local.scenes import bump_scene, frame, plane
 from topo_nav.attention import attention_counts, update_attention
@@ -19,7 +22,9 @@ DIABLO = load_profile("diablo")
 BUMP = (1.0, 0.0)
 
 
-def learned(make, seed: int, frames: int = 30) -> GNGDT:
+def learned(
+    make: Callable[[np.random.Generator], NDArray[np.float64]], seed: int, frames: int = 30
+) -> GNGDT:
     """GNG-DT (no relearning) after ``frames`` scans drawn by ``make(rng)``."""
     rng = np.random.default_rng(seed)
     g = GNGDT(GNGDTParams(), DIABLO, seed=seed)
@@ -32,6 +37,7 @@ def learned(make, seed: int, frames: int = 30) -> GNGDT:
 @pytest.mark.parametrize("seed", [0, 1])
 def test_50mm_bump_gives_an_attention_node_next_to_it(explained: bool, seed: int) -> None:
     g = learned(lambda r: bump_scene(r, bump_height=0.05, bump_centre=BUMP), seed)
+    assert g.grid_ is not None
     res = update_attention(g.map_, g.grid_, AttentionParams(explained_by_map=explained), r_pos=0.15)
     att = g.map_.positions[g.map_.attention]
     assert len(att) >= 1
@@ -52,6 +58,7 @@ def test_flat_plane_with_noise_has_no_attention(
     explained: bool, noise: str, amplitude: float, seed: int
 ) -> None:
     g = learned(lambda r: plane(r, 20000, noise=noise, amplitude=amplitude), seed)
+    assert g.grid_ is not None
     res = update_attention(g.map_, g.grid_, AttentionParams(explained_by_map=explained), r_pos=0.15)
     assert len(res.slots) > 100  # the test evaluates many nodes, it does not skip them
     assert len(res.attention) == 0

@@ -3,8 +3,11 @@ and body clearance, the moving window, and bad input."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from tests.local.scenes import box_surface, bump_scene, frame, plane, remove_under_box
 from topo_nav.dataclass_io import FieldError
@@ -19,8 +22,13 @@ from topo_nav.robots import load_profile
 
 DIABLO = load_profile("diablo")
 
+#: draws one scan's (N, 3) points from the generator
+MakePoints = Callable[[np.random.Generator], NDArray[np.float64]]
 
-def run(make, *, seed: int = 0, frames: int = 20, params: GNGDTParams | None = None) -> GNGDT:
+
+def run(
+    make: MakePoints, *, seed: int = 0, frames: int = 20, params: GNGDTParams | None = None
+) -> GNGDT:
     rng = np.random.default_rng(seed + 1000)
     g = GNGDT(params or GNGDTParams(), DIABLO, seed=seed)
     for k in range(frames):
@@ -28,7 +36,7 @@ def run(make, *, seed: int = 0, frames: int = 20, params: GNGDTParams | None = N
     return g
 
 
-def tilted(deg: float):
+def tilted(deg: float) -> MakePoints:
     def make(rng: np.random.Generator) -> np.ndarray:
         p = plane(rng, 15000, amplitude=0.003)
         p[:, 2] += p[:, 0] * np.tan(np.radians(deg))

@@ -20,7 +20,7 @@ from topo_nav.config import Config
 from topo_nav.local import LocalMapper
 from topo_nav.maps import TopoMap
 from topo_nav.nav_source import MapSource
-from topo_nav.navigator import GoalStatus, Navigator, make_planner
+from topo_nav.navigator import GoalHandle, GoalStatus, Navigator, make_planner
 from topo_nav.planners import PlannerParams
 from topo_nav.planners.synthetic import lattice_map
 from topo_nav.sim import Simulator, world_from_dict
@@ -55,7 +55,7 @@ def global_map() -> TopoMap:
 
 def drive(
     seed: int, with_local: bool
-) -> tuple[Simulator, Navigator, object, np.ndarray, np.ndarray]:
+) -> tuple[Simulator, Navigator, GoalHandle, np.ndarray, np.ndarray]:
     sim = Simulator(world_from_dict(WORLD, "<local-veto>"), seed=seed)
     local = (
         LocalMapper(robot=sim.profile, config=Config(robot="diablo"), seed=seed)

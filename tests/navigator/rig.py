@@ -10,8 +10,8 @@ import numpy as np
 
 from topo_nav.command import Command
 from topo_nav.maps import TopoMap
-from topo_nav.nav_source import MapSource
-from topo_nav.navigator import Navigator, make_planner
+from topo_nav.nav_source import LocalObstacleSource, MapSource
+from topo_nav.navigator import GoalHandle, GoalStatus, Navigator, make_planner
 from topo_nav.params.navigation import NavigatorParams
 from topo_nav.planners import PlannerParams
 from topo_nav.robots import RobotProfile
@@ -57,9 +57,15 @@ class Rig:
         self.robot.move(cmd)
         return cmd
 
-    def drive(self, handle: object, max_s: float = 60.0) -> None:
-        while not handle.done and self.robot.t < max_s:  # type: ignore[attr-defined]
+    def drive(self, handle: GoalHandle, max_s: float = 60.0) -> GoalStatus:
+        """Step until ``handle`` is done or the clock reaches ``max_s``; its status then.
+
+        Assert on the returned status rather than on ``handle.status`` after an earlier
+        ``assert handle.status is ...``: mypy keeps that narrowing across the call.
+        """
+        while not handle.done and self.robot.t < max_s:
             self.step()
+        return handle.status
 
 
 def make_rig(
@@ -69,7 +75,7 @@ def make_rig(
     start: tuple[float, float, float] = (0.0, 0.0, 0.0),
     params: NavigatorParams | None = None,
     planner: PlannerParams | None = None,
-    local: object | None = None,
+    local: LocalObstacleSource | None = None,
 ) -> Rig:
     source = MapSource(m)
     nav = Navigator(
@@ -77,7 +83,7 @@ def make_rig(
         robot=robot,
         params=params or NavigatorParams(),
         planner=make_planner(robot, planner or PlannerParams(clearance=0.3)),
-        local=local,  # type: ignore[arg-type]
+        local=local,
     )
     rig = Rig(source, nav, Unicycle(*start))
     rig.nav.step(rig.robot.pose, 0.0)  # the navigator knows where the robot is

@@ -24,8 +24,7 @@ def test_a_goal_is_reached_with_feedback_and_callbacks(lattice_rig: Rig) -> None
     assert h.status is GoalStatus.ACTIVE
     h.add_done_callback(lambda handle: done.append(handle.status))
     h.add_feedback_callback(lambda handle, fb: remaining.append(fb.distance_remaining))
-    lattice_rig.drive(h, max_s=30.0)
-    assert h.status is GoalStatus.SUCCEEDED and h.wait(0.0)
+    assert lattice_rig.drive(h, max_s=30.0) is GoalStatus.SUCCEEDED and h.wait(0.0)
     assert done == [GoalStatus.SUCCEEDED]
     assert h.result is not None and h.result.reason == "reached" and h.result.nav2_code == 0
     assert math.hypot(lattice_rig.robot.x - 5.0, lattice_rig.robot.y - 1.0) <= 0.3
@@ -49,8 +48,7 @@ def test_a_new_goal_preempts_the_old_one(lattice_rig: Rig) -> None:
     assert first.status is GoalStatus.CANCELED
     assert first.result is not None and first.result.reason == "preempted"
     assert second.status is GoalStatus.ACTIVE and lattice_rig.nav.goal is second
-    lattice_rig.drive(second, max_s=30.0)
-    assert second.status is GoalStatus.SUCCEEDED
+    assert lattice_rig.drive(second, max_s=30.0) is GoalStatus.SUCCEEDED
 
 
 def test_cancel_stops_the_robot(lattice_rig: Rig) -> None:
@@ -106,14 +104,14 @@ def test_a_goal_inside_an_obstacle_is_rejected(crawler: RobotProfile) -> None:
     rig = make_rig(m, crawler, start=(0.0, 1.0, 0.0))
     h = rig.nav.go_to((6.5, 1.0))
     assert h.status is GoalStatus.REJECTED
-    assert isinstance(h.result.error, GoalOccupied)  # type: ignore[union-attr]
+    assert h.result is not None and isinstance(h.result.error, GoalOccupied)
 
 
 def test_a_goal_before_any_map_is_rejected(crawler: RobotProfile) -> None:
     rig = make_rig(TopoMap(), crawler)
     h = rig.nav.go_to((1.0, 0.0))
     assert h.status is GoalStatus.REJECTED
-    assert "no map yet" in h.result.reason  # type: ignore[union-attr]
+    assert h.result is not None and "no map yet" in h.result.reason
 
 
 def test_a_goal_before_the_first_pose_waits_then_plans(crawler: RobotProfile) -> None:
@@ -128,7 +126,8 @@ def test_a_goal_before_the_first_pose_waits_then_plans(crawler: RobotProfile) ->
         planner=make_planner(crawler, PlannerParams(clearance=0.3)),
     )
     h = nav.go_to((4.0, 1.0))
-    assert h.status is GoalStatus.PENDING
+    before = h.status  # a local: mypy would keep ``h.status`` narrowed past nav.step
+    assert before is GoalStatus.PENDING
     robot = Unicycle(0.0, 1.0, 0.0)
     nav.step(robot.pose, 0.0)
     assert h.status is GoalStatus.ACTIVE and nav.plan is not None
@@ -138,11 +137,12 @@ def test_a_goal_before_the_first_pose_waits_then_plans(crawler: RobotProfile) ->
 def test_a_goal_just_beyond_the_map_is_reached_by_a_last_mile(lattice_rig: Rig) -> None:
     # 1.5 m past the lattice's east end, nothing in the way: straight from the sub-goal
     h = lattice_rig.nav.go_to((6.5, 1.0))
-    assert h.status is GoalStatus.ACTIVE and lattice_rig.nav.plan.subgoal  # type: ignore[union-attr]
-    lattice_rig.drive(h, max_s=30.0)
-    assert h.status is GoalStatus.SUCCEEDED
+    plan = lattice_rig.nav.plan
+    assert h.status is GoalStatus.ACTIVE and plan is not None and plan.subgoal
+    assert lattice_rig.drive(h, max_s=30.0) is GoalStatus.SUCCEEDED
     # 3 m past it is too far for a last mile: the robot explores, then gives up
     rig2 = make_rig(lattice_map(11, 5, spacing=0.5), load_profile("crawler"), start=(0.0, 1.0, 0.0))
     far = rig2.nav.go_to((8.0, 1.0))
     rig2.drive(far, max_s=120.0)
-    assert far.status is GoalStatus.ABORTED and "no frontier" in far.result.reason  # type: ignore[union-attr]
+    assert far.status is GoalStatus.ABORTED
+    assert far.result is not None and "no frontier" in far.result.reason

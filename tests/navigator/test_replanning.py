@@ -35,6 +35,7 @@ def test_a_deleted_node_under_the_path_replans_within_one_update(lattice_rig: Ri
     lattice_rig.map_.remove_node(victim)
     lattice_rig.source.publish()  # one map update, no step in between
     after = lattice_rig.nav.plan
+    assert after is not None
     assert after is not before and victim not in after.node_ids.tolist()
     assert lattice_rig.nav.counts["replans_forced"] == 1
     assert lattice_rig.nav.last_replan_ms < 50.0
@@ -42,7 +43,7 @@ def test_a_deleted_node_under_the_path_replans_within_one_update(lattice_rig: Ri
     assert h.feedback.replans == 1
     lattice_rig.drive(h, max_s=30.0)
     assert h.status is GoalStatus.SUCCEEDED
-    assert h.result.replans >= 1  # type: ignore[union-attr]
+    assert h.result is not None and h.result.replans >= 1
 
 
 def test_a_removed_edge_under_the_path_replans(crawler: RobotProfile) -> None:
@@ -54,7 +55,7 @@ def test_a_removed_edge_under_the_path_replans(crawler: RobotProfile) -> None:
     rig.map_.remove_edge(a, b)
     rig.source.publish()
     new = rig.nav.plan
-    assert new is not plan
+    assert new is not plan and new is not None
     pairs = set(zip(new.node_ids[:-1].tolist(), new.node_ids[1:].tolist(), strict=True))
     assert (a, b) not in pairs and (b, a) not in pairs
 
@@ -66,7 +67,7 @@ def test_a_new_obstacle_next_to_the_path_replans_around_it(lattice_rig: Rig) -> 
     lattice_rig.map_.add_node((2.5, 1.1, 0.3), traversable=False)  # a box on the line
     lattice_rig.source.publish()
     new = lattice_rig.nav.plan
-    assert new is not plan
+    assert new is not plan and new is not None
     gap = np.hypot(new.positions[:, 0] - 2.5, new.positions[:, 1] - 1.1)
     assert gap.min() >= 0.3
     lattice_rig.drive(h, max_s=30.0)
@@ -107,11 +108,11 @@ def test_a_shorter_route_that_opens_is_adopted(crawler: RobotProfile) -> None:
         m.add_edge(u, v, ("pos", "tra"))
     rig.source.publish()
     short = rig.nav.plan
-    assert short is not long and short.cost < 3.5
+    assert short is not long and short is not None and short.cost < 3.5
     assert rig.nav.counts["replans_better"] == 1
     rig.drive(h, max_s=30.0)
     assert h.status is GoalStatus.SUCCEEDED
-    assert h.result.driven_length < 3.5  # type: ignore[union-attr]
+    assert h.result is not None and h.result.driven_length < 3.5
 
 
 def test_a_goal_cut_off_by_a_map_change_aborts_with_its_reason(crawler: RobotProfile) -> None:
@@ -125,9 +126,9 @@ def test_a_goal_cut_off_by_a_map_change_aborts_with_its_reason(crawler: RobotPro
     rig.source.publish()
     assert h.status is GoalStatus.ACTIVE and rig.nav.plan is not None
     assert rig.nav.plan.subgoal  # heads for the frontier nearest the goal
-    rig.drive(h, max_s=120.0)  # visits max_frontiers frontiers, then gives up
-    assert h.status is GoalStatus.ABORTED
-    assert "no frontier" in h.result.reason  # type: ignore[union-attr]
+    # visits max_frontiers frontiers, then gives up
+    assert rig.drive(h, max_s=120.0) is GoalStatus.ABORTED
+    assert h.result is not None and "no frontier" in h.result.reason
     assert rig.robot.x < 3.0 - 0.3  # it never crossed the wall
 
 
@@ -139,7 +140,7 @@ def test_the_fallback_timer_replans_without_events(crawler: RobotProfile) -> Non
     rig.map_.remove_node(victim)  # edited without publishing
     for _ in range(8):
         rig.step()
-    assert victim not in rig.nav.plan.node_ids.tolist()  # type: ignore[union-attr]
+    assert rig.nav.plan is not None and victim not in rig.nav.plan.node_ids.tolist()
     rig.drive(h, max_s=30.0)
     assert h.status is GoalStatus.SUCCEEDED
 
@@ -158,7 +159,7 @@ def test_a_local_obstacle_on_the_path_vetoes_the_global_edges(crawler: RobotProf
     pebble = _Pebbles([(1.75, 1.0, 0.06)])  # 60 mm protrusion the global map misses
     rig = make_rig(lattice_map(11, 5, spacing=0.5), crawler, start=(0.0, 1.0, 0.0), local=pebble)
     h = rig.nav.go_to((5.0, 1.0))
-    assert np.allclose(rig.nav.plan.positions[:, 1], 1.0)  # type: ignore[union-attr]
+    assert rig.nav.plan is not None and np.allclose(rig.nav.plan.positions[:, 1], 1.0)
     rig.step()
     assert rig.nav.counts["vetoes"] == 1
     plan = rig.nav.plan

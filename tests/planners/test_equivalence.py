@@ -87,7 +87,8 @@ def test_search_is_deterministic() -> None:
     m = random_map(rng, n_nodes=150, k=6)
     p = get_planner("astar", PlannerParams(link_radius_cells=0.0, clearance=0.0))
     ref = reference_graph(m)
-    island = sorted(max(nx.connected_components(ref), key=len))
+    biggest: set[int] = max(nx.connected_components(ref), key=len)
+    island = sorted(biggest)
     assert len(island) > 50
     xy = {int(i): q[:2] for i, q in zip(m.ids, m.positions, strict=True)}
     a, b = island[0], island[-1]

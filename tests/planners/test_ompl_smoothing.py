@@ -11,7 +11,9 @@ import pytest
 
 from topo_nav.maps import TopoMap
 from topo_nav.planners import PlannerParams, get_planner
+from topo_nav.planners.graph_planners import AStarPlanner
 from topo_nav.planners.plan import polyline_length
+from topo_nav.planners.smoothing import OmplPlanner
 
 SPACING = 0.5
 CLEARANCE = 0.25
@@ -88,14 +90,18 @@ def _segment_distance(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
 
 
 @pytest.fixture(scope="module")
-def ompl_planner():  # type: ignore[no-untyped-def]
+def ompl_planner() -> tuple[OmplPlanner, AStarPlanner]:
     params = PlannerParams(
         clearance=CLEARANCE, support_radius=SUPPORT, grid_resolution=RES, snap_radius=0.6
     )
-    return get_planner("ompl", params), get_planner("astar", params)
+    smooth, astar = get_planner("ompl", params), get_planner("astar", params)
+    assert isinstance(smooth, OmplPlanner) and isinstance(astar, AStarPlanner)
+    return smooth, astar
 
 
-def test_smoothing_is_never_longer_and_never_invalid(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+def test_smoothing_is_never_longer_and_never_invalid(
+    ompl_planner: tuple[OmplPlanner, AStarPlanner],
+) -> None:
     smooth, astar = ompl_planner
     shorter = 0
     tol = np.sqrt(2.0) * RES  # rasterisation error of the clearance grid
@@ -126,7 +132,9 @@ def test_smoothing_is_never_longer_and_never_invalid(ompl_planner) -> None:  # t
     assert shorter >= 10  # smoothing does shorten the lattice's staircase paths
 
 
-def test_last_stretch_reaches_the_exact_goal(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+def test_last_stretch_reaches_the_exact_goal(
+    ompl_planner: tuple[OmplPlanner, AStarPlanner],
+) -> None:
     smooth, _ = ompl_planner
     m, _ = boxes_map(np.random.default_rng(3), n_boxes=0)
     plan = smooth.plan(m, (0.0, 0.0), (4.1, 3.2, 0.7))
@@ -139,7 +147,9 @@ def test_last_stretch_reaches_the_exact_goal(ompl_planner) -> None:  # type: ign
     np.testing.assert_allclose(far.poses[-1, :2], far.positions[-1, :2])
 
 
-def test_last_stretch_around_an_obstacle_goes_round_it(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+def test_last_stretch_around_an_obstacle_goes_round_it(
+    ompl_planner: tuple[OmplPlanner, AStarPlanner],
+) -> None:
     from topo_nav.planners.clearance import AllowedSpace
     from topo_nav.planners.smoothing import _ompl
 
@@ -163,7 +173,7 @@ def test_last_stretch_around_an_obstacle_goes_round_it(ompl_planner) -> None:  #
     assert smooth._last_stretch(ob, og, si, space, space, a, np.array([2.0, 1.0])) is None
 
 
-def test_smoothing_is_reproducible(ompl_planner) -> None:  # type: ignore[no-untyped-def]
+def test_smoothing_is_reproducible(ompl_planner: tuple[OmplPlanner, AStarPlanner]) -> None:
     smooth, _ = ompl_planner
     m, _ = boxes_map(np.random.default_rng(5))
     a = smooth.plan(m, (0.0, 0.0), (10.0, 10.0))

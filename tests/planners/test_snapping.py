@@ -19,10 +19,18 @@ from topo_nav.planners import (
     StartNotOnMap,
     get_planner,
 )
+from topo_nav.planners.graph_planners import GraphPlanner
 from topo_nav.planners.synthetic import lattice_map
 
 # plans strictly on the map's tra edges (no proximity links)
 STRICT = PlannerParams(link_radius_cells=0.0)
+
+
+def _astar() -> GraphPlanner:
+    """The A* planner as its class (``graph`` is not part of the Planner protocol)."""
+    p = get_planner("astar", STRICT)
+    assert isinstance(p, GraphPlanner)
+    return p
 
 
 def test_start_and_goal_snap_to_the_nearest_traversable_node(lattice4: TopoMap) -> None:
@@ -80,11 +88,11 @@ def test_contour_candidates_are_the_maps_flags_and_the_angular_gap_rule() -> Non
     # the 9 interior nodes have neighbours every 90°. The learner's flag on the centre
     # node (id 12) adds it to the sub-goal candidates.
     m = lattice_map(5)
-    graph = get_planner("astar", STRICT).graph(m)  # type: ignore[attr-defined]
+    graph = _astar().graph(m)
     border = {i for i in range(25) if i % 5 in (0, 4) or i // 5 in (0, 4)}
     assert set(graph.ids[graph.contour].tolist()) == border
     m.set_flags([12], contour=True)
-    graph = get_planner("astar", STRICT).graph(m)  # type: ignore[attr-defined]
+    graph = _astar().graph(m)
     assert set(graph.ids[graph.contour].tolist()) == border | {12}
 
 
@@ -115,6 +123,7 @@ def test_goal_next_to_an_obstacle_is_occupied() -> None:
 )
 def test_bad_goals_raise_goal_not_on_map(lattice4: TopoMap, goal: object) -> None:
     with pytest.raises(GoalNotOnMap):
+        # wrong types on purpose ("here", a 3x3 matrix): any goal must be refused cleanly
         get_planner("astar", STRICT).plan(lattice4, (0.0, 0.0), goal)  # type: ignore[arg-type]
 
 

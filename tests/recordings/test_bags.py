@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.recordings.bagmaker import BagSpec, scene_points, sensor_pose, write_bag
+from tests.recordings.bagmaker import BagKind, BagSpec, scene_points, sensor_pose, write_bag
 from topo_nav import pointcloud as pc
 from topo_nav.recordings import BagRecording, FrameMaker, RecordingError, open_recording
 from topo_nav.robots import load_profile
@@ -26,12 +26,12 @@ def _check_on_scene(pts: np.ndarray, tol: float) -> None:
 
 @pytest.mark.parametrize("kind", ["mcap", "sqlite3", "ros1"])
 def test_sensor_frame_clouds_land_on_the_scene(
-    tmp_path: Path, world: np.ndarray, kind: str
+    tmp_path: Path, world: np.ndarray, kind: BagKind
 ) -> None:
     # poses at 10 Hz, clouds in between them: interpolation must be exact for this
     # constant-velocity, constant-yaw-rate motion (slerp + linear translation)
     spec = BagSpec(cloud_stamps=[0.25, 0.55, 1.05, 1.95], pose_stamps=[0.1 * k for k in range(21)])
-    bag = write_bag(tmp_path / "b", kind, spec, world)  # type: ignore[arg-type]
+    bag = write_bag(tmp_path / "b", kind, spec, world)
     rec = open_recording(bag=bag)
     assert len(rec) == 4
     scans = list(rec)

@@ -13,12 +13,16 @@ from typing import Any
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from topo_nav import pointcloud as pc
 
 
-def _msg(fields: list[tuple[str, int, int, int]], data: bytes, **kw: Any) -> SimpleNamespace:
-    """A duck-typed PointCloud2 like rclpy's (fields as objects, data as bytes)."""
+def _msg(
+    fields: list[tuple[str, int, int, int]], data: bytes | NDArray[np.uint8], **kw: Any
+) -> SimpleNamespace:
+    """A duck-typed PointCloud2 like rclpy's (fields as objects, data as bytes, or as a
+    uint8 array as rosbags gives it)."""
     base: dict[str, Any] = {
         "fields": [SimpleNamespace(name=n, offset=o, datatype=d, count=c) for n, o, d, c in fields],
         "data": data,

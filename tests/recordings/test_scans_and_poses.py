@@ -4,6 +4,7 @@ TUM), pose interpolation, scan directories, and refusal of every broken input.""
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -116,7 +117,12 @@ def test_pcd_drops_nan_points(tmp_path: Path) -> None:
         (lambda h, b: (h.replace(b"DATA binary\n", b""), b), "DATA"),
     ],
 )
-def test_broken_pcd(tmp_path: Path, cloud: np.ndarray, mutate, fragment: str) -> None:  # type: ignore[no-untyped-def]
+def test_broken_pcd(
+    tmp_path: Path,
+    cloud: np.ndarray,
+    mutate: Callable[[bytes, bytes], tuple[bytes, bytes]],
+    fragment: str,
+) -> None:
     header, body = mutate(_pcd_header(len(cloud), "binary"), cloud.astype("<f4").tobytes())
     path = tmp_path / "bad.pcd"
     path.write_bytes(header + body)
@@ -224,6 +230,7 @@ def test_kitti_and_tum_files(tmp_path: Path) -> None:
         + "\n"
     )
     track = read_poses(tum)
+    assert track.stamps is not None
     np.testing.assert_allclose(track.stamps, 10 + 0.1 * np.arange(5))
     np.testing.assert_allclose(track.poses, poses, atol=1e-9)
 

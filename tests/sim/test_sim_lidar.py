@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from topo_nav.command import Command
+from topo_nav.frame import Frame
 from topo_nav.robots import load_profile
 from topo_nav.sim import Simulator, world_from_dict
 from topo_nav.sim.lidar import grid_shape, in_fov, scan_directions
@@ -31,8 +32,9 @@ def enclosed_world(profile: str) -> dict:
     }
 
 
-def sensor_frame_points(frame) -> np.ndarray:
+def sensor_frame_points(frame: Frame) -> np.ndarray:
     sp = frame.sensor_pose
+    assert sp is not None
     return (frame.points.astype(np.float64) - sp[:3, 3]) @ sp[:3, :3]
 
 
@@ -50,7 +52,7 @@ def test_mid360_frame_has_20000_points_in_fov_in_an_enclosed_world() -> None:
         r = np.linalg.norm(local, axis=1)
         assert r.min() >= spec.min_range and r.max() <= spec.max_range
         assert len(frame) == inside.sum()  # every ray returned (nothing escapes the room)
-        assert np.isin(frame.hit_ids, [-1, 0, 1, 2, 3, 4]).all()
+        assert frame.hit_ids is not None and np.isin(frame.hit_ids, [-1, 0, 1, 2, 3, 4]).all()
 
 
 def test_mid360_is_non_repetitive_and_coverage_grows() -> None:
@@ -140,6 +142,7 @@ def test_range_noise_has_the_profile_sigma(sigma: float) -> None:
     frame = sim.step(Command())
     local = sensor_frame_points(frame)
     r = np.linalg.norm(local, axis=1)
+    assert frame.sensor_pose is not None
     dirs_world = (frame.points - frame.sensor_pose[:3, 3]) / r[:, None]
     t, _, _ = cast(sim.scene, frame.sensor_pose[:3, 3], dirs_world)
     err = r - t

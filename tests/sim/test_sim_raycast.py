@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike, NDArray
 
 from topo_nav.frame import GROUND_ID
 from topo_nav.sim import Box, Cylinder, Ground, Protrusion, Ramp, Step, Wall
-from topo_nav.sim.primitives import ConvexSolid, solid_of
+from topo_nav.sim.primitives import ConvexSolid, Primitive, Solid, solid_of
 from topo_nav.sim.raycast import NO_HIT, Scene, cast
 
 
@@ -18,7 +20,9 @@ def unit(*v: float) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
-def cast_one(scene: Scene, origin, direction, max_range=np.inf):
+def cast_one(
+    scene: Scene, origin: ArrayLike, direction: Sequence[float], max_range: float = np.inf
+) -> tuple[float, int, NDArray[np.float64]]:
     t, obj, normal = cast(scene, np.asarray(origin, float), unit(*direction)[None, :], max_range)
     return float(t[0]), int(obj[0]), normal[0]
 
@@ -147,7 +151,9 @@ def test_nearest_object_wins_and_max_range() -> None:
     assert cast_one(scene2, (0, 0, 0.5), (1, 0, 0))[1] == 7
 
 
-def _reference_cast(solids, origin, d):
+def _reference_cast(
+    solids: Sequence[Solid], origin: NDArray[np.float64], d: NDArray[np.float64]
+) -> tuple[float, int]:
     """Per-ray reference: textbook Cyrus-Beck per convex solid, brute-force cylinder."""
     best, who = math.inf, NO_HIT
     for k, s in enumerate(solids):
@@ -192,7 +198,7 @@ def _reference_cast(solids, origin, d):
 
 def test_vectorised_cast_equals_per_ray_reference_on_a_seeded_scene() -> None:
     rng = np.random.default_rng(42)
-    objects = []
+    objects: list[Primitive] = []
     for i in range(12):
         kind = i % 5
         cx, cy = rng.uniform(-5, 5, 2)

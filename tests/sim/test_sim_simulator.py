@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import pytest
 from topo_nav.command import Command
 from topo_nav.frame import GROUND_ID
 from topo_nav.robots import RobotProfile, load_profile
-from topo_nav.sim import OdomNoise, Simulator, WorldError, world_from_dict
+from topo_nav.sim import OdomNoise, Simulator, World, WorldError, world_from_dict
 from topo_nav.sim.terrain import GROUND_EDGE
 
 
@@ -24,8 +25,14 @@ def light(profile: str | RobotProfile, points: int = 500) -> RobotProfile:
     )
 
 
-def world(objects: list[dict], *, profile: str = "crawler", start=(0.0, 0.0, 0.0), **extra):
-    doc = {
+def world(
+    objects: list[dict[str, Any]],
+    *,
+    profile: str = "crawler",
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    **extra: object,
+) -> World:
+    doc: dict[str, object] = {
         "name": "t",
         "ground": {"size": [20.0, 20.0]},
         "objects": objects,
@@ -83,7 +90,8 @@ def test_start_inside_an_object_is_a_world_error() -> None:
 def test_leaving_the_ground_is_a_collision() -> None:
     sim = Simulator(world([], start=(9.0, 0.0, 0.0)), profile=light("crawler"))
     drive(sim, Command(0.5, 0.0), 4.0)
-    assert sim.collided and sim.collision.object_index == GROUND_EDGE
+    assert sim.collided and sim.collision is not None
+    assert sim.collision.object_index == GROUND_EDGE
     assert sim.xy_yaw[0] + 0.5 * sim.profile.footprint.length <= 10.0
 
 
@@ -110,7 +118,7 @@ def test_small_protrusions_against_the_max_step(profile: str, height: float, blo
     drive(sim, Command(0.4, 0.0), 7.0)
     assert sim.collided == blocks
     if blocks:
-        assert sim.collision.object_id == "bump"
+        assert sim.collision is not None and sim.collision.object_id == "bump"
     else:
         assert sim.xy_yaw[0] > 2.0
 
@@ -158,7 +166,8 @@ def test_steep_ramp_and_ramp_side_block() -> None:
     }
     sim = Simulator(world([steep]), profile=light("crawler"))
     drive(sim, Command(0.3, 0.0), 10.0)
-    assert sim.collided and sim.collision.object_id == "steep"
+    assert sim.collided and sim.collision is not None
+    assert sim.collision.object_id == "steep"
     # a gentle ramp entered from its side, where it is already 0.2 m high
     side = {
         "id": "ramp",
@@ -170,7 +179,8 @@ def test_steep_ramp_and_ramp_side_block() -> None:
     }
     sim = Simulator(world([side], start=(1.0, 0.0, math.pi / 2)), profile=light("crawler"))
     drive(sim, Command(0.3, 0.0), 10.0)
-    assert sim.collided and sim.collision.object_id == "ramp"
+    assert sim.collided and sim.collision is not None
+    assert sim.collision.object_id == "ramp"
 
 
 def test_overhead_objects_do_not_block() -> None:
@@ -195,6 +205,7 @@ def test_diablo_pitch_is_rate_limited_and_tilts_the_sensor() -> None:
     assert pitches[-1] == pytest.approx(gaze)
     frame = sim.step(Command(0.0, 0.0, pitch=gaze))
     mount_pitch = math.radians(sim.profile.sensor.rpy_deg[1])
+    assert frame.sensor_pose is not None
     forward = frame.sensor_pose[:3, 0]  # sensor x axis in the world
     assert forward[2] == pytest.approx(-math.sin(mount_pitch + gaze), abs=1e-9)
     np.testing.assert_allclose(frame.pose[:3, :3], np.eye(3), atol=1e-12)  # the base stays level
@@ -214,7 +225,7 @@ def test_crawler_ignores_pitch_commands() -> None:
 
 
 def test_events_remove_and_move_at_goal_and_time() -> None:
-    objects = [
+    objects: list[dict[str, Any]] = [
         {"id": "crate", "type": "box", "center": [3.0, 0.0, 0.5], "size": [0.5, 4.0, 1.0]},
         {"id": "post", "type": "cylinder", "center": [0.0, 3.0], "radius": 0.2, "height": 1.0},
     ]
@@ -228,6 +239,7 @@ def test_events_remove_and_move_at_goal_and_time() -> None:
     )
     sim = Simulator(w, profile=light("crawler", 4000))
     f0 = sim.step(Command())
+    assert f0.hit_ids is not None
     assert {0, 1} <= set(np.unique(f0.hit_ids).tolist())
     post_pts = f0.points[f0.hit_ids == 1]
     assert post_pts[:, 1].min() > 2.5
@@ -243,6 +255,7 @@ def test_events_remove_and_move_at_goal_and_time() -> None:
     assert [c.object_id for c in changes] == ["crate"] and changes[0].new is None
     assert [o.id for o in sim.objects] == ["post"]
     f = sim.step(Command())
+    assert f.hit_ids is not None
     assert 0 not in set(np.unique(f.hit_ids).tolist())  # no more crate returns
     assert sim.goal_reached(0) == ()  # an event fires once
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -44,7 +46,7 @@ def write(tmp_path: Path, doc: object, name: str = "w.yaml") -> Path:
     return p
 
 
-def faulty(tmp_path: Path, mutate) -> WorldError:
+def faulty(tmp_path: Path, mutate: Callable[[dict[str, Any]], object]) -> WorldError:
     doc = yaml.safe_load(yaml.safe_dump(GOOD))
     mutate(doc)
     path = write(tmp_path, doc)
@@ -200,12 +202,14 @@ def test_moved_keeps_or_sets_heights() -> None:
     from topo_nav.sim.primitives import moved
 
     box = Box(id="b", center=(1.0, 2.0, 0.4), size=(1.0, 1.0, 0.8))
-    assert moved(box, (3.0, 4.0)).center == (3.0, 4.0, 0.4)
+    mb = moved(box, (3.0, 4.0))
+    assert isinstance(mb, Box) and mb.center == (3.0, 4.0, 0.4)
     assert moved(box, (3.0, 4.0, 0.9), yaw=0.5) == Box(
         id="b", center=(3.0, 4.0, 0.9), size=(1.0, 1.0, 0.8), yaw=0.5
     )
     wall = Wall(id="w", start=(0.0, 0.0), end=(2.0, 0.0))
     m = moved(wall, (5.0, 5.0, 0.2))
+    assert isinstance(m, Wall)
     assert (m.start, m.end, m.base) == ((4.0, 5.0), (6.0, 5.0), 0.2)
     cyl = Cylinder(id="c", center=(0.0, 0.0), radius=0.1, height=1.0)
     assert moved(cyl, (1.0, 1.0, 0.3)) == Cylinder(

@@ -33,7 +33,8 @@ def test_rrd_read_back_has_every_entity_with_its_size(tmp_path: Path) -> None:
     m.set_flags([6], attention=True)
     m.set_flags([0, 1], traversable=False)
     rng = np.random.default_rng(0)
-    frame = Frame(points=rng.uniform(-5, 5, (5000, 3)), pose=pose_from_xyyaw(1, 2, 0.5), stamp=3.0)
+    pts = rng.uniform(-5, 5, (5000, 3)).astype(np.float32)
+    frame = Frame(points=pts, pose=pose_from_xyyaw(1, 2, 0.5), stamp=3.0)
     robot = load_profile("crawler")
     with make_viz(path, "topo-nav-test") as viz:
         assert viz.enabled and isinstance(viz, Viz)

@@ -7,9 +7,11 @@ tested is what crosses DDS.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 rclpy = pytest.importorskip("rclpy", reason="the ros2 extra is not installed")
 
@@ -142,7 +144,7 @@ def test_fastlio_cloud_round_trip_over_cdr(rng: np.random.Generator) -> None:
 def test_livox_driver2_layout_round_trip(rng: np.random.Generator) -> None:
     n = 777
     pts = rng.uniform(-5, 5, size=(n, 3)).astype(np.float32)
-    extra = {
+    extra: dict[str, NDArray[Any]] = {
         "tag": rng.integers(0, 255, n).astype(np.uint8),
         "line": rng.integers(0, 4, n).astype(np.uint8),
         "timestamp": rng.uniform(0, 1e9, n),
@@ -167,7 +169,7 @@ def test_livox_driver2_layout_round_trip(rng: np.random.Generator) -> None:
 def test_ac1_layout_with_row_padding(rng: np.random.Generator, big_endian: bool) -> None:
     n = 64 * 12
     pts = rng.uniform(-5, 5, size=(n, 3)).astype(np.float32)
-    cols = {
+    cols: dict[str, NDArray[Any]] = {
         "x": pts[:, 0],
         "y": pts[:, 1],
         "z": pts[:, 2],
@@ -214,7 +216,7 @@ def test_malformed_clouds_raise_typed_errors(kind: str) -> None:
 def test_twist_command_round_trip() -> None:
     cmd = Command(linear=0.4, angular=-0.25)
     back = C.twist_to_command(C.command_to_twist(cmd))
-    assert (back.linear, back.angular) == (pytest.approx(0.4), pytest.approx(-0.25))
+    assert (back.linear, back.angular) == pytest.approx((0.4, -0.25))
 
 
 def test_nan_twist_is_refused() -> None:

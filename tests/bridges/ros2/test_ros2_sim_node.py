@@ -9,6 +9,7 @@ import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -32,7 +33,8 @@ def domain() -> int:
     return free_domain()
 
 
-def _status(client: Client) -> dict[str, object]:
+def _status(client: Client) -> dict[str, Any]:
+    """The latest ``sim/status`` JSON document ({} before the first)."""
     msg = client.last("sim/status")
     return json.loads(msg.data) if msg is not None else {}
 
@@ -88,7 +90,7 @@ def test_sim_publishes_like_fastlio_and_follows_cmd_vel(
     def moved() -> bool:
         pub.publish(fwd)
         st = _status(client)
-        return bool(st) and st["pose"][0] > start_x + 0.3  # type: ignore[index]
+        return bool(st) and st["pose"][0] > start_x + 0.3
 
     wait_until(moved, 30, "the simulated crawler to drive 0.3 m forward", poll=0.1)
     st = wait_until(lambda: _status(client).get("drops"), 10, "the NaN cmd_vel to be counted")
@@ -113,13 +115,13 @@ def test_sim_obeys_diablo_motion_cmd_pitch(domain: int, tmp_path: Path) -> None:
         pub.publish(diablo.pitch_message(target))  # before the mode: refused, counted
 
         def drops() -> dict[str, int]:
-            return dict(_status(client).get("drops", {}))  # type: ignore[call-overload]
+            return dict(_status(client).get("drops", {}))
 
         wait_until(lambda: drops().get("pitch_without_mode") == 1, 10, "the refused pitch")
         pub.publish(diablo.pitch_mode_message())
 
         def pitched() -> bool:
             pub.publish(diablo.pitch_message(target))
-            return abs(float(_status(client)["pitch"]) - target) < 1e-3  # type: ignore[arg-type]
+            return abs(float(_status(client)["pitch"]) - target) < 1e-3
 
         wait_until(pitched, 20, "the DIABLO body to pitch to 12 deg", poll=0.1)

@@ -18,6 +18,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +29,9 @@ from topo_nav.bridges.zenoh.fleet import FleetState
 from topo_nav.bridges.zenoh.session import load_config, make_config, open_session
 from topo_nav.bridges.zenoh.sharing import MapSharing
 from topo_nav.maps import TopoMap
+
+if TYPE_CHECKING:
+    import zenoh
 
 
 def main() -> int:
@@ -41,7 +45,7 @@ def main() -> int:
     ap.add_argument("--autosave", default="")
     args = ap.parse_args()
 
-    def config():  # type: ignore[no-untyped-def]
+    def config() -> zenoh.Config:
         if args.config:
             return load_config(args.config)
         return make_config(connect=[args.connect] if args.connect else [])
@@ -56,7 +60,7 @@ def main() -> int:
         sharing.publish(m)
     t = float(m.stamps.max()) + 1.0 if len(m) else 0.0
 
-    def reply(obj: dict) -> None:  # type: ignore[type-arg]
+    def reply(obj: dict[str, Any]) -> None:
         sys.stdout.write(json.dumps(obj) + "\n")
         sys.stdout.flush()
 

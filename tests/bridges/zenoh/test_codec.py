@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -103,7 +104,9 @@ def _sample_payloads() -> list[bytes]:
         (lambda b: _put_f8(b, _arr(b) + 32 * _n(b), 5.0), "unit length"),
     ],
 )
-def test_bad_payloads_are_refused_with_a_reason(edit, message: str) -> None:  # type: ignore[no-untyped-def]
+def test_bad_payloads_are_refused_with_a_reason(
+    edit: Callable[[bytearray], None], message: str
+) -> None:
     buf = bytearray(_sample_payloads()[0])
     edit(buf)
     with pytest.raises(PayloadError, match=message):

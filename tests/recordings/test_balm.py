@@ -20,8 +20,10 @@ import pytest
 
 from tests.export.nav2_loader import load_route_graph
 from tests.recordings.planes import classify_nodes, floor_and_walls
+from topo_nav.config import Config
 from topo_nav.export import export_map
 from topo_nav.mapping import GlobalMapper
+from topo_nav.params.deletion import DeletionParams
 from topo_nav.recordings import FrameMaker, open_recording, run_build
 from topo_nav.robots import load_profile
 
@@ -69,6 +71,24 @@ def test_balm_hall_floor_traversable_walls_not(balm: Path) -> None:
     _report(m.positions, trav, floor_nodes, wall_nodes, summary.as_dict(), floor_share, wall_share)
     assert floor_share >= 0.95
     assert wall_share >= 0.92
+    # the hall does not change while it is recorded: deletion (default visibility) thins
+    # the map by well under 1 %
+    assert summary.deleted == mapper.stats["deleted"]
+    assert sum(summary.deleted.values()) < 0.01 * len(m), summary.deleted
+
+
+def test_balm_hall_free_area_does_not_thin_the_ceiling(balm: Path) -> None:
+    """The free area is judged up to ``band_max`` only: before that limit the sparsely
+    scanned 8 m ceiling over it went by Eq. 8, 920 deletions (13 % of the map)."""
+    rec = open_recording(bag=balm)
+    robot = load_profile("crawler")
+    maker = FrameMaker(robot=robot, frame_id=rec.world_frame)
+    config = Config(deletion=DeletionParams(mode="free_area"))
+    mapper = GlobalMapper(robot=robot, config=config, seed=0, frame_id=rec.world_frame)
+    summary = run_build(rec, maker, mapper)
+    mapper.map_.check()
+    deleted = summary.deleted.get("FreeAreaDeleter", 0)
+    assert 0 < deleted < 0.03 * summary.nodes, summary.deleted
 
 
 def _report(

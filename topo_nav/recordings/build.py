@@ -58,6 +58,7 @@ class BuildSummary:
     sensor_height_source: str = ""
     dropped: dict[str, int] = field(default_factory=dict)
     refused_by: dict[str, int] = field(default_factory=dict)
+    deleted: dict[str, int] = field(default_factory=dict)
     source: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -75,6 +76,10 @@ class BuildSummary:
             f"speed       {self.frames_per_s:.2f} frames/s, {self.points_per_s:,.0f} points/s "
             f"({self.seconds:.1f} s; mapper alone {self.mapper_frames_per_s:.2f} frames/s)",
         ]
+        if self.deleted:
+            out.append(
+                "deleted     " + ", ".join(f"{n:,} by {rule}" for rule, n in self.deleted.items())
+            )
         if self.sensor_height_m is not None:
             out.append(
                 f"sensor      {self.sensor_height_m:.3f} m above the floor "
@@ -163,6 +168,7 @@ def run_build(
     if isinstance(stats, dict):
         summary.dropped = dict(stats.get("points_dropped", {}))
         summary.refused_by = dict(stats.get("frames_refused", {}))
+        summary.deleted = dict(stats.get("deleted", {}))
     describe = getattr(scans, "describe", None)
     if callable(describe):
         summary.source = describe()

@@ -141,42 +141,49 @@ def grid_update(st: MapState, s: int) -> None:
 
 
 @nb.njit(cache=True, inline="always")
-def _offer(best: NDArray[np.float64], bslot: NDArray[np.int64], d: float, s: int) -> None:
-    """Fold slot ``s`` at squared distance ``d`` into the two best (ties: lower slot)."""
-    if d < best[0] or (d == best[0] and s < bslot[0]):
-        best[1] = best[0]
-        bslot[1] = bslot[0]
-        best[0] = d
-        bslot[0] = s
-    elif d < best[1] or (d == best[1] and s < bslot[1]):
-        best[1] = d
-        bslot[1] = s
+def offer(
+    d1: float, s1: int, d2: float, s2: int, d: float, s: int
+) -> tuple[float, int, float, int]:
+    """Fold slot ``s`` at squared distance ``d`` into the two best (d1, s1, d2, s2);
+    ties go to the lower slot. Scalars in and out, not (2,) arrays: under numba >= 0.62
+    (LLVM 20) stores to small arrays in these loops are no longer kept in registers,
+    which made ATC-DT's winner search 3-7x slower."""
+    if d < d1 or (d == d1 and s < s1):
+        return d, s, d1, s1
+    if d < d2 or (d == d2 and s < s2):
+        return d1, s1, d, s
+    return d1, s1, d2, s2
 
 
 @nb.njit(cache=True, inline="always")
 def scan_cell(
-    st: MapState,
+    g_head: NDArray[np.int32],
+    g_next: NDArray[np.int32],
+    pos: NDArray[np.float64],
     j: int,
     qx: float,
     qy: float,
     qz: float,
     exclude: int,
-    best: NDArray[np.float64],
-    bslot: NDArray[np.int64],
-) -> None:
+    d1: float,
+    s1: int,
+    d2: float,
+    s2: int,
+) -> tuple[float, int, float, int]:
     """Fold the nodes filed in hash-table slot ``j`` into the two best squared distances
-    ``best`` (2,) and their slots ``bslot`` (2,) from (qx, qy, qz), skipping slot
-    ``exclude`` (-1: none); ties go to the lower slot. Inlined into the per-sample loops
-    (ATC-DT's winner search calls it directly)."""
-    s = st.g_head[j]
+    from (qx, qy, qz) and their slots (d1, s1, d2, s2), skipping slot ``exclude`` (-1:
+    none); ties go to the lower slot. Inlined into the per-sample loops (ATC-DT's winner
+    search calls it directly). It takes the three arrays it reads, not the whole
+    ``MapState``: inlined with the state it cost ~100 ns more a call under LLVM 20."""
+    s = g_head[j]
     while s >= 0:
         if s != exclude:
-            dx = st.pos[s, 0] - qx
-            dy = st.pos[s, 1] - qy
-            dz = st.pos[s, 2] - qz
-            d = dx * dx + dy * dy + dz * dz
-            _offer(best, bslot, d, s)
-        s = st.g_next[s]
+            dx = pos[s, 0] - qx
+            dy = pos[s, 1] - qy
+            dz = pos[s, 2] - qz
+            d1, s1, d2, s2 = offer(d1, s1, d2, s2, dx * dx + dy * dy + dz * dz, s)
+        s = g_next[s]
+    return d1, s1, d2, s2
 
 
 @nb.njit(cache=True)
@@ -188,8 +195,8 @@ def nearest2(
     Missing winners are -1 with distance ``inf``. Ties go to the lower slot. Exact:
     rings of cells are searched until no unvisited cell can hold a closer node.
     """
-    best = np.array([np.inf, np.inf])
-    bslot = np.array([-1, -1], dtype=np.int64)
+    d1 = d2 = np.inf
+    s1 = s2 = -1
     n_alive = st.ctr[C_ALIVE] - (1 if exclude >= 0 else 0)
     if n_alive <= 0:
         return -1, np.inf, -1, np.inf
@@ -201,18 +208,15 @@ def nearest2(
         # cells of the cube shell at Chebyshev distance ``ring``
         if (2 * ring + 1) ** 3 > 4 * st.ctr[C_CELLS] + 27:
             # the shell would visit more cells than the table holds: scan linearly
-            best[0] = np.inf
-            best[1] = np.inf
-            bslot[0] = -1
-            bslot[1] = -1
+            d1 = d2 = np.inf
+            s1 = s2 = -1
             for s in range(st.ctr[C_SLOTS]):
                 if (st.flags[s] & ALIVE) == 0 or s == exclude:
                     continue
                 dx = st.pos[s, 0] - qx
                 dy = st.pos[s, 1] - qy
                 dz = st.pos[s, 2] - qz
-                d = dx * dx + dy * dy + dz * dz
-                _offer(best, bslot, d, s)
+                d1, s1, d2, s2 = offer(d1, s1, d2, s2, dx * dx + dy * dy + dz * dz, s)
             break
         for dx in range(-ring, ring + 1):
             for dy in range(-ring, ring + 1):
@@ -221,24 +225,26 @@ def nearest2(
                     for dz in range(-ring, ring + 1):
                         j = table_find(st.g_keys, pack(cx + dx, cy + dy, cz + dz))
                         if j >= 0:
-                            scan_cell(st, j, qx, qy, qz, exclude, best, bslot)
+                            d1, s1, d2, s2 = scan_cell(
+                                st.g_head, st.g_next, st.pos, j, qx, qy, qz, exclude,
+                                d1, s1, d2, s2,
+                            )  # fmt: skip
                 else:
                     for dz in (-ring, ring):
                         j = table_find(st.g_keys, pack(cx + dx, cy + dy, cz + dz))
                         if j >= 0:
-                            scan_cell(st, j, qx, qy, qz, exclude, best, bslot)
+                            d1, s1, d2, s2 = scan_cell(
+                                st.g_head, st.g_next, st.pos, j, qx, qy, qz, exclude,
+                                d1, s1, d2, s2,
+                            )  # fmt: skip
                         if ring == 0:
                             break
         # every unvisited cell is at least ``ring * cell`` away from q
         bound = ring * cell
         bound2 = bound * bound
-        if best[1] <= bound2 or bound2 >= max_r2:
+        if d2 <= bound2 or bound2 >= max_r2:
             break
         ring += 1
-    s1 = bslot[0]
-    s2 = bslot[1]
-    d1 = best[0]
-    d2 = best[1]
     if d1 > max_r2:
         s1 = -1
         d1 = np.inf

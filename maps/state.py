@@ -92,6 +92,7 @@ __all__ = [
     "grow_tombs",
     "move_node",
     "nearest2",
+    "neighbour_col",
     "new_state",
     "pack",
     "radius",
@@ -137,8 +138,16 @@ def add_node(st: MapState, x: float, y: float, z: float, stamp: float, robot: in
 @nb.njit(cache=True)
 def edge_col(st: MapState, a: int, b: int) -> int:
     """Column of neighbour ``b`` in row ``a``, or -1."""
-    for k in range(st.nbr.shape[1]):
-        if st.nbr[a, k] == b:
+    return neighbour_col(st.nbr, a, b)
+
+
+@nb.njit(cache=True, inline="always")
+def neighbour_col(nbr: NDArray[np.int32], a: int, b: int) -> int:
+    """Column of neighbour ``b`` in row ``a`` of ``nbr`` (C, K), or -1. For per-sample
+    loops: it takes the one array it reads, since a call that passes the whole
+    ``MapState`` costs tens of ns more under numba >= 0.62 (LLVM 20)."""
+    for k in range(nbr.shape[1]):
+        if nbr[a, k] == b:
             return k
     return -1
 

@@ -54,15 +54,6 @@ def _touch(
     return n
 
 
-@nb.njit(cache=True, inline="always")
-def _col(nbr: NDArray[np.int32], a: int, b: int) -> int:
-    """Column of neighbour ``b`` in row ``a`` (-1 if absent); ``state.edge_col`` inlined."""
-    for k in range(nbr.shape[1]):
-        if nbr[a, k] == b:
-            return k
-    return -1
-
-
 @nb.njit(cache=True)
 def _refile(st: S.MapState, s: int) -> None:
     """Re-file slot ``s`` in the hash grid after it changed cell (rare: nodes move by
@@ -73,34 +64,38 @@ def _refile(st: S.MapState, s: int) -> None:
 
 @nb.njit(cache=True, inline="always")
 def winners(
-    st: S.MapState,
+    g_keys: NDArray[np.int64],
+    g_head: NDArray[np.int32],
+    g_next: NDArray[np.int32],
+    pos: NDArray[np.float64],
+    cell: float,
     qx: float,
     qy: float,
     qz: float,
     max_r: float,
-    best: NDArray[np.float64],
-    bslot: NDArray[np.int64],
-) -> None:
-    """Two nearest live slots within ``max_r`` <= cell size into ``bslot``/``best``
-    (squared m; -1/inf when missing). Same answer and tie rule (lower slot) as
-    ``state.nearest2`` with that ``max_r``: every node within ``max_r`` of q lies in
-    the 3×3×3 cells around q's cell, so scanning those is exact."""
-    best[0] = np.inf
-    best[1] = np.inf
-    bslot[0] = -1
-    bslot[1] = -1
-    cx, cy, cz = S.cell_of(st.cell[0], qx, qy, qz)
+) -> tuple[int, float, int, float]:
+    """Two nearest live slots within ``max_r`` <= ``cell`` (m) of q: (s1, d1², s2, d2²),
+    -1/inf when missing. Same answer and tie rule (lower slot) as ``state.nearest2``
+    with that ``max_r``: every node within ``max_r`` of q lies in the 3×3×3 cells around
+    q's cell, so scanning those is exact. Takes the grid arrays, not the ``MapState``,
+    and keeps the two best in scalars (see ``maps.grid.offer``)."""
+    d1 = d2 = np.inf
+    s1 = s2 = -1
+    cx, cy, cz = S.cell_of(cell, qx, qy, qz)
     for dx in range(-1, 2):
         for dy in range(-1, 2):
             for dz in range(-1, 2):
-                j = S.table_find(st.g_keys, S.pack(cx + dx, cy + dy, cz + dz))
+                j = S.table_find(g_keys, S.pack(cx + dx, cy + dy, cz + dz))
                 if j >= 0:
-                    S.scan_cell(st, j, qx, qy, qz, -1, best, bslot)
+                    d1, s1, d2, s2 = S.scan_cell(
+                        g_head, g_next, pos, j, qx, qy, qz, -1, d1, s1, d2, s2
+                    )
     r2 = max_r * max_r
-    for i in range(2):
-        if best[i] > r2:
-            best[i] = np.inf
-            bslot[i] = -1
+    if d1 > r2:
+        d1, s1 = np.inf, -1
+    if d2 > r2:
+        d2, s2 = np.inf, -1
+    return s1, d1, s2, d2
 
 
 @nb.njit(cache=True, inline="always")
@@ -184,8 +179,6 @@ def fit_frame(
     vig2 = vigilance * vigilance
     kmax = st.nbr.shape[1]
     ages = np.empty(kmax)
-    best = np.empty(2)
-    bslot = np.empty(2, np.int64)
     cell = st.cell[0]
     use_grid = vigilance <= cell
     n_t = 0
@@ -203,8 +196,9 @@ def fit_frame(
             continue
         # Step 2: winners by position (exact within V_thv through the hash grid)
         if use_grid:
-            winners(st, vx, vy, vz, vigilance, best, bslot)
-            s1, d1, s2, d2 = bslot[0], best[0], bslot[1], best[1]
+            s1, d1, s2, d2 = winners(
+                st.g_keys, st.g_head, st.g_next, st.pos, cell, vx, vy, vz, vigilance
+            )
         else:  # cells smaller than V_thv: the general ring search
             s1, d1, s2, d2 = S.nearest2(st, vx, vy, vz, vigilance, -1)
         # Step 3: vigilance test
@@ -242,12 +236,12 @@ def fit_frame(
             j = st.nbr[s1, k]
             if j >= 0 and (st.emask[s1, k] & S.POS) != 0:
                 st.age[s1, k] += 1
-                st.age[j, _col(st.nbr, j, s1)] += 1
+                st.age[j, S.neighbour_col(st.nbr, j, s1)] += 1
         if close2:
             bits = np.uint8(edge_bits(st, s1, s2, cos_nor, max_step))
-            k12 = _col(st.nbr, s1, s2)
+            k12 = S.neighbour_col(st.nbr, s1, s2)
             if k12 >= 0:  # refresh in place (both halves)
-                k21 = _col(st.nbr, s2, s1)
+                k21 = S.neighbour_col(st.nbr, s2, s1)
                 st.emask[s1, k12] = bits
                 st.emask[s2, k21] = bits
                 st.age[s1, k12] = edge_age_reset

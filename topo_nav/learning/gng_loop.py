@@ -66,38 +66,59 @@ G_UTIL = 1
 N_G = 2
 
 
-@nb.njit(cache=True)
-def _room(st: S.MapState) -> bool:
-    """True while one more sample can add a node and file it in a new grid cell."""
-    k = st.nbr.shape[1]
-    free_slots = st.pos.shape[0] - st.ctr[S.C_SLOTS] + st.ctr[S.C_FREE]
+@nb.njit(cache=True, inline="always")
+def _room(capacity: int, ctr: NDArray[np.int64], k: int, table: int, tombs: int) -> bool:
+    """True while one more sample can add a node and file it in a new grid cell
+    (``capacity`` slots, ``table`` hash-table entries, ``tombs`` tombstone entries,
+    ``k`` neighbour columns). Takes sizes, not the ``MapState``: see ``_place``."""
+    free_slots = capacity - ctr[S.C_SLOTS] + ctr[S.C_FREE]
     # every node of a sample (s1, its neighbours, a new node) may enter a new cell;
     # keep the open-addressing table at most half full.
-    table_ok = 2 * (st.ctr[S.C_CELLS] + k + 3) <= st.g_keys.shape[0]
-    tomb_ok = st.ctr[S.C_TOMB] + k + 3 <= st.tomb_ids.shape[0]
+    table_ok = 2 * (ctr[S.C_CELLS] + k + 3) <= table
+    tomb_ok = ctr[S.C_TOMB] + k + 3 <= tombs
     return free_slots >= 2 and table_ok and tomb_ok
 
 
 @nb.njit(cache=True, inline="always")
-def _move(st: S.MapState, s: int, x: float, y: float, z: float, stamp: float) -> None:
-    """Move slot ``s`` to (x, y, z); re-file it in the hash grid only when its cell
-    changes. Inlined: a call that passes the whole ``MapState`` costs more than the move."""
-    st.pos[s, 0] = x
-    st.pos[s, 1] = y
-    st.pos[s, 2] = z
-    st.rev[s] = st.ctr[S.C_REV]
-    st.stamp[s] = stamp
-    ix, iy, iz = S.cell_of(st.cell[0], x, y, z)
-    j = st.g_cell[s]
-    if j < 0 or st.g_keys[j] != S.pack(ix, iy, iz):
-        S.grid_update(st, s)
+def _place(
+    pos: NDArray[np.float64],
+    rev: NDArray[np.int64],
+    stamps: NDArray[np.float64],
+    g_cell: NDArray[np.int32],
+    g_keys: NDArray[np.int64],
+    cell: float,
+    revision: int,
+    s: int,
+    x: float,
+    y: float,
+    z: float,
+    stamp: float,
+) -> bool:
+    """Move slot ``s`` to (x, y, z); True when it left its hash-grid cell (the caller
+    re-files it, out of line). Takes the arrays it writes, not the ``MapState``: under
+    numba >= 0.62 (LLVM 20) passing the whole state through the per-sample loop's
+    helpers made GNG-DT 2.5x slower."""
+    pos[s, 0] = x
+    pos[s, 1] = y
+    pos[s, 2] = z
+    rev[s] = revision
+    stamps[s] = stamp
+    ix, iy, iz = S.cell_of(cell, x, y, z)
+    j = g_cell[s]
+    return j < 0 or g_keys[j] != S.pack(ix, iy, iz)
 
 
 @nb.njit(cache=True)
-def _degree(st: S.MapState, s: int) -> int:
+def _refile(st: S.MapState, s: int) -> None:
+    """Re-file slot ``s`` in the hash grid (out of line: rare, and takes the state)."""
+    S.grid_update(st, s)
+
+
+@nb.njit(cache=True, inline="always")
+def _degree(nbr: NDArray[np.int32], s: int) -> int:
     n = 0
-    for k in range(st.nbr.shape[1]):
-        if st.nbr[s, k] >= 0:
+    for k in range(nbr.shape[1]):
+        if nbr[s, k] >= 0:
             n += 1
     return n
 
@@ -308,11 +329,13 @@ def learn_samples(
     reserves more room and calls again with ``start`` = the returned value.
     """
     k_max = st.nbr.shape[1]
+    cap, table, tombs = st.pos.shape[0], st.g_keys.shape[0], st.tomb_ids.shape[0]
+    cell = st.cell[0]
     eps_b = hp[H_EPS_B]
     eps_n = hp[H_EPS_N]
     max_age = hp[H_MAX_AGE]
     for i in range(start, idx.shape[0]):
-        if not _room(st):
+        if not _room(cap, st.ctr, k_max, table, tombs):
             return i  # g stays pending: the resumed call continues the same block
         p = idx[i]
         vx = pts[p, 0]
@@ -338,29 +361,29 @@ def learn_samples(
             if b < 0:
                 continue
             st.age[s1, k] += 1
-            st.age[b, S.edge_col(st, b, s1)] += 1
-            _move(
-                st,
-                b,
+            st.age[b, S.neighbour_col(st.nbr, b, s1)] += 1
+            if _place(
+                st.pos, st.rev, st.stamp, st.g_cell, st.g_keys, cell, st.ctr[S.C_REV], b,
                 st.pos[b, 0] + eps_n * (vx - st.pos[b, 0]),
                 st.pos[b, 1] + eps_n * (vy - st.pos[b, 1]),
                 st.pos[b, 2] + eps_n * (vz - st.pos[b, 2]),
                 stamp,
-            )
-        _move(
-            st,
-            s1,
+            ):  # fmt: skip
+                _refile(st, b)
+        if _place(
+            st.pos, st.rev, st.stamp, st.g_cell, st.g_keys, cell, st.ctr[S.C_REV], s1,
             st.pos[s1, 0] + eps_b * (vx - st.pos[s1, 0]),
             st.pos[s1, 1] + eps_b * (vy - st.pos[s1, 1]),
             st.pos[s1, 2] + eps_b * (vz - st.pos[s1, 2]),
             stamp,
-        )
+        ):  # fmt: skip
+            _refile(st, s1)
         st.wins[s1] += 1.0
         st.robot[s1] = robot
         if s2 >= 0 and d2 <= hp[H_EDGE_FACTOR2] * r2:
-            col = S.edge_col(st, s1, s2)
+            col = S.neighbour_col(st.nbr, s1, s2)
             if col >= 0:  # refresh in place (set_edge would cost a MapState call)
-                col2 = S.edge_col(st, s2, s1)
+                col2 = S.neighbour_col(st.nbr, s2, s1)
                 st.age[s1, col] = 0
                 st.age[s2, col2] = 0
                 st.emask[s1, col] |= S.POS
@@ -371,7 +394,7 @@ def learn_samples(
             b = st.nbr[s1, k]
             if b >= 0 and st.age[s1, k] > max_age:
                 S.remove_edge(st, s1, int(b))
-                if _degree(st, int(b)) == 0:
+                if _degree(st.nbr, int(b)) == 0:
                     _drop_node(st, err, util, active, int(b))
                     lc[L_DELETED_ISOLATED] += 1
         _after_sample(st, err, util, active, hp, lc, stamp, robot, g)

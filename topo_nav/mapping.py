@@ -177,7 +177,7 @@ class GlobalMapper:
             self.last_deletions = []
             for deleter in self.deleters:
                 result = deleter.apply(m, clean)
-                name = type(deleter).__name__
+                name = deleter.rule
                 self.last_deletions.append((name, result))
                 self._deleted_by[name] += len(result.deleted_ids)
                 deleted.append(result.deleted_ids)

@@ -74,6 +74,7 @@ def test_balm_hall_floor_traversable_walls_not(balm: Path) -> None:
     # the hall does not change while it is recorded: deletion (default visibility) thins
     # the map by well under 1 %
     assert summary.deleted == mapper.stats["deleted"]
+    assert set(summary.deleted) == {"visibility"}  # by rule, as ``deletion.mode`` names it
     assert sum(summary.deleted.values()) < 0.01 * len(m), summary.deleted
 
 
@@ -87,7 +88,7 @@ def test_balm_hall_free_area_does_not_thin_the_ceiling(balm: Path) -> None:
     mapper = GlobalMapper(robot=robot, config=config, seed=0, frame_id=rec.world_frame)
     summary = run_build(rec, maker, mapper)
     mapper.map_.check()
-    deleted = summary.deleted.get("FreeAreaDeleter", 0)
+    deleted = summary.deleted.get("free_area", 0)
     assert 0 < deleted < 0.03 * summary.nodes, summary.deleted
 
 

@@ -220,6 +220,8 @@ class FreeAreaDeleter:
     ``params.support_sides_radius`` (``None``: the robot profile's).
     """
 
+    rule = "free_area"  # its name in the mapper's stats and the ``deletion.mode`` values
+
     def __init__(
         self, params: DeletionParams, robot: RobotProfile, *, vigilance: float | None = None
     ) -> None:

@@ -231,6 +231,8 @@ def update_log_odds(
 class VisibilityDeleter:
     """Keeps per-node log-odds (arrays aligned with map slots, grown with the map)."""
 
+    rule = "visibility"  # its name in the mapper's stats and the ``deletion.mode`` values
+
     def __init__(self, params: DeletionParams, robot: RobotProfile) -> None:
         self.params = params
         self.robot = robot

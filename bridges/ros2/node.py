@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from typing import Any
 
@@ -77,6 +78,11 @@ class NavNode(Node):
         if self.ifaces.reason:
             log.warning(f"topics-only fallback: {self.ifaces.reason}")
         sensors = MutuallyExclusiveCallbackGroup()
+        # goals get a group of their own: in the sensors group a loaded node kept picking
+        # the cloud and odometry callbacks that were always ready, and a goal_pose
+        # waited there for tens of seconds (the core is thread safe, as the actions
+        # that call it from the requests group already rely on)
+        goals = MutuallyExclusiveCallbackGroup()
         requests = ReentrantCallbackGroup()
         self.plan_pub = self.create_publisher(Path, "plan", qos.LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, "topo_map/markers", qos.LATCHED)
@@ -94,7 +100,7 @@ class NavNode(Node):
             Odometry, "Odometry", self._on_odometry, qos.SENSOR, callback_group=sensors
         )
         self.create_subscription(
-            PoseStamped, "goal_pose", self._on_goal_pose, qos.COMMAND, callback_group=sensors
+            PoseStamped, "goal_pose", self._on_goal_pose, qos.COMMAND, callback_group=goals
         )
         self.create_service(Trigger, "~/save_map", self._save_map, callback_group=requests)
         self.create_service(Trigger, "~/cancel_goal", self._cancel, callback_group=requests)
@@ -107,6 +113,7 @@ class NavNode(Node):
         self._goal: Any = None
         self._goal_started = math.nan
         self._last_plan: Plan | None = None
+        self._plan_lock = threading.Lock()  # goals and sensors both publish plans
         self._markers_revision = -1
         self._mode_sent = False
         self._motion_subs = 0
@@ -239,11 +246,13 @@ class NavNode(Node):
         self._last_cmd = cmd
         if cmd.pitch is not None:
             self._publish_pitch(cmd.pitch)
-        if self._goal is not None and status_name(self._goal) in DONE:
+        goal = self._goal  # a goal_pose or an action may replace it meanwhile
+        if goal is not None and status_name(goal) in DONE:
             self.cmd_pub.publish(C.command_to_twist(STOP))
-            reason = getattr(self._goal.result, "reason", "")
-            self.get_logger().info(f"goal ended {status_name(self._goal)} {reason}".rstrip())
-            self._goal = None
+            reason = getattr(goal.result, "reason", "")
+            self.get_logger().info(f"goal ended {status_name(goal)} {reason}".rstrip())
+            if self._goal is goal:
+                self._goal = None
         self.publish_new_plan()
 
     def publish_new_plan(
@@ -253,9 +262,10 @@ class NavNode(Node):
         update carries that cloud's stamp (and updates ``plan_latency_ms``); one caused
         by a goal or a timer carries ``now``."""
         plan = self.core.current_plan()
-        if plan is None or plan is self._last_plan:
-            return
-        self._last_plan = plan
+        with self._plan_lock:
+            if plan is None or plan is self._last_plan:
+                return
+            self._last_plan = plan
         self.publish_plan(plan, stamp=self.now_seconds() if cloud_stamp is None else cloud_stamp)
         if received is not None:
             self._plan_latency_ms = 1e3 * (time.monotonic() - received)

@@ -135,13 +135,20 @@ def test_crawler_loop_goal_plan_motion_actions_services_and_bad_input(tmp_path: 
         wait_until(lambda: goal_pub.get_subscription_count() > 0, 10, "goal_pose subscriber")
         bad_goal = _goal(1.0, 0.0)
         bad_goal.pose.orientation.w = math.nan
-        goal_pub.publish(bad_goal)
-        goal_pub.publish(_goal(1.0, 0.0, frame="odom"))
-        # the status is published periodically: wait for one that has seen both goals
+
+        def bad_goals_counted() -> bool:
+            # the status is published periodically: resend until one has seen both goals
+            # (the first ones may go out before the node's reader has matched the writer)
+            goal_pub.publish(bad_goal)
+            goal_pub.publish(_goal(1.0, 0.0, frame="odom"))
+            d = _drops(client)
+            return "bad_goal" in d and d.get("unknown_frame", 0) >= 2
+
         wait_until(
-            lambda: "bad_goal" in (d := _drops(client)) and d.get("unknown_frame", 0) >= 2,
+            bad_goals_counted,
             20,
             "the NaN goal and the goal in 'odom' (after the cloud in 'elsewhere') to be counted",
+            poll=0.3,
         )
 
         # --- goals are picked on the learned map (saved through ~/save_map) and checked
@@ -164,7 +171,13 @@ def test_crawler_loop_goal_plan_motion_actions_services_and_bad_input(tmp_path: 
                     return msg
             return None
 
-        plan = wait_until(to_goal, 30, f"a plan for goal_pose {goal}")
+        try:
+            plan = wait_until(to_goal, 30, f"a plan for goal_pose {goal}")
+        except AssertionError as exc:  # say what did arrive
+            ends = [C.path_to_matrices(m)[-1][:2, 3].round(3).tolist() for _, m in
+                    client.messages["plan"][n_plans:]]  # fmt: skip
+            state = _json(client, "topo_nav/status").get("goal")
+            raise AssertionError(f"{exc}; plans ending at {ends}; node goal {state}") from None
         assert plan.header.frame_id == FRAME and len(plan.poses) >= 2
         d0 = np.linalg.norm(here - goal)
         wait_until(

@@ -129,12 +129,26 @@ def grid_remove(st: MapState, s: int) -> None:
     st.g_cell[s] = -1
 
 
+@nb.njit(cache=True, inline="always")
+def filed_at(
+    g_cell: NDArray[np.int32],
+    g_keys: NDArray[np.int64],
+    pos: NDArray[np.float64],
+    cell: float,
+    s: int,
+) -> bool:
+    """Whether slot ``s`` is filed in the cell of its position ``pos[s]``. The per-sample
+    loops call it with the arrays and call ``grid_update`` only when it is False: a
+    helper taking the whole ``MapState`` costs more in those loops under numba >= 0.62."""
+    j = g_cell[s]
+    ix, iy, iz = cell_of(cell, pos[s, 0], pos[s, 1], pos[s, 2])
+    return j >= 0 and g_keys[j] == pack(ix, iy, iz)
+
+
 @nb.njit(cache=True)
 def grid_update(st: MapState, s: int) -> None:
     """Re-file slot ``s`` after its position changed (no-op when it stayed in its cell)."""
-    ix, iy, iz = cell_of(st.cell[0], st.pos[s, 0], st.pos[s, 1], st.pos[s, 2])
-    j = st.g_cell[s]
-    if j >= 0 and st.g_keys[j] == pack(ix, iy, iz):
+    if filed_at(st.g_cell, st.g_keys, st.pos, st.cell[0], s):
         return
     grid_remove(st, s)
     grid_insert(st, s)

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from topo_nav.maps.grid import (
     cell_of,
+    filed_at,
     grid_insert,
     grid_remove,
     grid_update,
@@ -84,6 +85,7 @@ __all__ = [
     "edge_col",
     "edge_list",
     "edge_table",
+    "filed_at",
     "grid_insert",
     "grid_remove",
     "grid_update",

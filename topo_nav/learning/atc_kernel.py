@@ -54,14 +54,6 @@ def _touch(
     return n
 
 
-@nb.njit(cache=True)
-def _refile(st: S.MapState, s: int) -> None:
-    """Re-file slot ``s`` in the hash grid after it changed cell (rare: nodes move by
-    1/(10·M) of an input's offset). Kept out of line: the per-sample loop checks the
-    cell itself, and an inlined call taking the whole state costs ~100 ns a move."""
-    S.grid_update(st, s)
-
-
 @nb.njit(cache=True, inline="always")
 def winners(
     g_keys: NDArray[np.int64],
@@ -213,9 +205,9 @@ def fit_frame(
         st.pos[s1, 0] = st.pos[s1, 0] + (vx - st.pos[s1, 0]) / (winner_divisor * m1)
         st.pos[s1, 1] = st.pos[s1, 1] + (vy - st.pos[s1, 1]) / (winner_divisor * m1)
         st.pos[s1, 2] = st.pos[s1, 2] + (vz - st.pos[s1, 2]) / (winner_divisor * m1)
-        ix, iy, iz = S.cell_of(cell, st.pos[s1, 0], st.pos[s1, 1], st.pos[s1, 2])
-        if st.g_keys[st.g_cell[s1]] != S.pack(ix, iy, iz):
-            _refile(st, s1)
+        # re-filing is rare (nodes move by 1/(10·M) of an input's offset): out of line
+        if not S.filed_at(st.g_cell, st.g_keys, st.pos, cell, s1):
+            S.grid_update(st, s1)
         st.wins[s1] = m1 + 1.0
         n_t = _touch(st, s1, mark, mark_val, touched, n_t, stamp, robot)
         if close2:
@@ -227,9 +219,8 @@ def fit_frame(
                 st.pos[j, 0] = st.pos[j, 0] + (vx - st.pos[j, 0]) / (neighbour_divisor * mj)
                 st.pos[j, 1] = st.pos[j, 1] + (vy - st.pos[j, 1]) / (neighbour_divisor * mj)
                 st.pos[j, 2] = st.pos[j, 2] + (vz - st.pos[j, 2]) / (neighbour_divisor * mj)
-                ix, iy, iz = S.cell_of(cell, st.pos[j, 0], st.pos[j, 1], st.pos[j, 2])
-                if st.g_keys[st.g_cell[j]] != S.pack(ix, iy, iz):
-                    _refile(st, j)
+                if not S.filed_at(st.g_cell, st.g_keys, st.pos, cell, j):
+                    S.grid_update(st, j)
                 n_t = _touch(st, j, mark, mark_val, touched, n_t, stamp, robot)
         # Step 5: age s1's position edges, then create / refresh s1–s2
         for k in range(kmax):

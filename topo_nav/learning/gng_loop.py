@@ -84,34 +84,22 @@ def _place(
     pos: NDArray[np.float64],
     rev: NDArray[np.int64],
     stamps: NDArray[np.float64],
-    g_cell: NDArray[np.int32],
-    g_keys: NDArray[np.int64],
-    cell: float,
-    revision: int,
     s: int,
     x: float,
     y: float,
     z: float,
+    revision: int,
     stamp: float,
-) -> bool:
-    """Move slot ``s`` to (x, y, z); True when it left its hash-grid cell (the caller
-    re-files it, out of line). Takes the arrays it writes, not the ``MapState``: under
-    numba >= 0.62 (LLVM 20) passing the whole state through the per-sample loop's
+) -> None:
+    """Move slot ``s`` to (x, y, z) (the caller re-files it in the hash grid when it left
+    its cell, ``state.filed_at``). Takes the arrays it writes, not the ``MapState``:
+    under numba >= 0.62 (LLVM 20) passing the whole state through the per-sample loop's
     helpers made GNG-DT 2.5x slower."""
     pos[s, 0] = x
     pos[s, 1] = y
     pos[s, 2] = z
     rev[s] = revision
     stamps[s] = stamp
-    ix, iy, iz = S.cell_of(cell, x, y, z)
-    j = g_cell[s]
-    return j < 0 or g_keys[j] != S.pack(ix, iy, iz)
-
-
-@nb.njit(cache=True)
-def _refile(st: S.MapState, s: int) -> None:
-    """Re-file slot ``s`` in the hash grid (out of line: rare, and takes the state)."""
-    S.grid_update(st, s)
 
 
 @nb.njit(cache=True, inline="always")
@@ -362,22 +350,24 @@ def learn_samples(
                 continue
             st.age[s1, k] += 1
             st.age[b, S.neighbour_col(st.nbr, b, s1)] += 1
-            if _place(
-                st.pos, st.rev, st.stamp, st.g_cell, st.g_keys, cell, st.ctr[S.C_REV], b,
+            _place(
+                st.pos, st.rev, st.stamp, b,
                 st.pos[b, 0] + eps_n * (vx - st.pos[b, 0]),
                 st.pos[b, 1] + eps_n * (vy - st.pos[b, 1]),
                 st.pos[b, 2] + eps_n * (vz - st.pos[b, 2]),
-                stamp,
-            ):  # fmt: skip
-                _refile(st, b)
-        if _place(
-            st.pos, st.rev, st.stamp, st.g_cell, st.g_keys, cell, st.ctr[S.C_REV], s1,
+                st.ctr[S.C_REV], stamp,
+            )  # fmt: skip
+            if not S.filed_at(st.g_cell, st.g_keys, st.pos, cell, b):
+                S.grid_update(st, b)
+        _place(
+            st.pos, st.rev, st.stamp, s1,
             st.pos[s1, 0] + eps_b * (vx - st.pos[s1, 0]),
             st.pos[s1, 1] + eps_b * (vy - st.pos[s1, 1]),
             st.pos[s1, 2] + eps_b * (vz - st.pos[s1, 2]),
-            stamp,
-        ):  # fmt: skip
-            _refile(st, s1)
+            st.ctr[S.C_REV], stamp,
+        )  # fmt: skip
+        if not S.filed_at(st.g_cell, st.g_keys, st.pos, cell, s1):
+            S.grid_update(st, s1)
         st.wins[s1] += 1.0
         st.robot[s1] = robot
         if s2 >= 0 and d2 <= hp[H_EDGE_FACTOR2] * r2:

@@ -62,6 +62,15 @@ POINT_MAX_THICKNESS = 0.25
 # a node with this many planar inputs of its own overrules a graph normal that differs
 # from theirs by more than the nor angle (its neighbours straddle two surfaces)
 BLEND_MIN_POINTS = 20.0
+# a ``pos`` neighbour more than RIM_MIN_DROP (m) below a node and steeper than
+# atan(RIM_DROP_SLOPE) = 30° down from it is on the face under the node's edge, not on
+# its level (a surface within the nor angle, 20°, of level does not fall 30° to a
+# neighbour, even with 0.1 m of node noise over a 0.5 m spacing): the graph PCA of a
+# node on a platform's rim leaves it out when the rest span a level surface
+# (``_rim_normal``)
+RIM_MIN_DROP = 0.05
+RIM_DROP_SLOPE = 0.5773502691896257  # tan 30°
+RIM_MIN_SPREAD = 0.15
 # a flat node is SIDED once it has this many inputs and its side (mean view direction ·
 # normal) is at least SIDE_DECIDED in magnitude (≈ sin 1°: a deck's underside seen from
 # the floor 5 m away, 0.2 m above the sensor, is decided)
@@ -148,6 +157,63 @@ def _pca_normal(st: S.MapState, s: int, out: NDArray[np.float64]) -> bool:
 
 
 @nb.njit(cache=True)
+def _rim_normal(st: S.MapState, s: int, cos_nor: float, out: NDArray[np.float64]) -> bool:
+    """Normal of slot ``s`` from itself and its ``pos`` neighbours *on its level*, into
+    ``out`` (3,): the neighbours more than ``RIM_MIN_DROP`` below it and steeper than
+    30° down (``RIM_DROP_SLOPE``: the face under a rim) left out. True (``out`` written) only when
+    some were left out, at least two remain, they spread over a surface (middle
+    eigenvalue >= ``RIM_MIN_SPREAD`` of the largest: not a row of nodes along a wall's
+    top), its normal is within the nor angle of level (|n_z| >= ``cos_nor``) and the
+    node's own inputs were seen from above, in height and in front of that level
+    (``SIDE_MIN_INPUTS``, ``SIDE_DECIDED`` for both: a rim is seen from its top; a
+    wall's upper nodes seen from the floor, a face seen edge-on, are not). Any other node keeps the plain graph PCA."""
+    kmax = st.nbr.shape[1]
+    pts = np.empty((kmax + 1, 3))
+    pts[0] = st.pos[s]
+    n = 1
+    dropped = 0
+    for k in range(kmax):
+        j = st.nbr[s, k]
+        if j < 0 or (st.emask[s, k] & S.POS) == 0:
+            continue
+        dx = st.pos[j, 0] - st.pos[s, 0]
+        dy = st.pos[j, 1] - st.pos[s, 1]
+        drop = st.pos[s, 2] - st.pos[j, 2]
+        if drop > RIM_MIN_DROP and drop > RIM_DROP_SLOPE * np.sqrt(dx * dx + dy * dy):
+            dropped += 1
+            continue
+        pts[n] = st.pos[j]
+        n += 1
+    if dropped == 0 or n < 3:
+        return False
+    mean = np.zeros(3)
+    for i in range(n):
+        mean += pts[i]
+    mean /= n
+    cov = np.zeros((3, 3))
+    for i in range(n):
+        dxyz = pts[i] - mean
+        for a in range(3):
+            for b in range(3):
+                cov[a, b] += dxyz[a] * dxyz[b]
+    cov /= n
+    w, v = np.linalg.eigh(cov)
+    if not w[2] > 0.0 or w[1] < RIM_MIN_SPREAD * w[2]:
+        return False
+    nrm = v[:, 0].copy()
+    _orient_up(nrm)
+    if nrm[2] < cos_nor:
+        return False
+    ev = st.evidence
+    vw = S.EV_VIEW
+    side = ev[s, vw] * nrm[0] + ev[s, vw + 1] * nrm[1] + ev[s, vw + 2] * nrm[2]
+    if ev[s, S.EV_N] < SIDE_MIN_INPUTS or side < SIDE_DECIDED or ev[s, vw + 2] < SIDE_DECIDED:
+        return False
+    out[:] = nrm
+    return True
+
+
+@nb.njit(cache=True)
 def _point_normal(
     ev: NDArray[np.float64], s: int, min_points: float, out: NDArray[np.float64]
 ) -> bool:
@@ -199,10 +265,13 @@ def estimate_normals(
     ``min_points``), else UNKNOWN (see the module doc). Where both exist and differ by
     more than the ``nor`` angle (|n_g·n_p| <= ``cos_nor``) while the node has at least
     ``BLEND_MIN_POINTS`` planar inputs, the neighbours straddle two surfaces (a node on
-    a platform's rim joined to the face below it) and the node's own inputs win.
-    Changed slots are stamped."""
+    a platform's rim joined to the face below it) and the node's own inputs win. Before
+    that, a node with a face below it takes the graph PCA of its neighbours on its level
+    when they span a level surface (``_rim_normal``): its own inputs straddle the edge
+    too (no plane, or a tilted one). Changed slots are stamped."""
     out = np.empty(3)
     own = np.empty(3)
+    rim = np.empty(3)
     rev = st.ctr[S.C_REV]
     clear = np.uint8(~S.UNKNOWN & 0xFF)
     for i in range(slots.shape[0]):
@@ -212,7 +281,9 @@ def estimate_normals(
         old = st.flags[s]
         if _pca_normal(st, s, out):
             st.flags[s] &= clear
-            if _point_normal(st.evidence, s, BLEND_MIN_POINTS, own):
+            if _rim_normal(st, s, cos_nor, rim):
+                out[:] = rim  # its level decides (its own inputs blend the edge too)
+            elif _point_normal(st.evidence, s, BLEND_MIN_POINTS, own):
                 dot = out[0] * own[0] + out[1] * own[1] + out[2] * own[2]
                 if abs(dot) <= cos_nor:
                     out[:] = own

@@ -258,3 +258,48 @@ def test_a_node_the_graph_cannot_place_is_unknown_until_its_inputs_span_a_surfac
     assert not m.unknown[i] and m.traversable[i]
     slope = math.degrees(math.acos(m.normals[i, 2]))
     assert 9.0 < slope < 11.0, f"the inputs' plane gives the normal, got {slope:.1f}°"
+
+
+def test_a_rim_node_joined_to_the_face_below_keeps_the_level_of_its_top() -> None:
+    """Issue 17, bridge world: a node on a platform's rim joined by a ``pos`` edge to a
+    node of the face under the edge, whose own inputs straddle the top and the face (no
+    plane, or a tilted one), had a graph normal 25-40° off vertical and read
+    non-traversable. Its neighbours on its level give the top's normal; the face nodes
+    stay faces."""
+    m = TopoMap(cell_size=0.5)
+    top = _grid(m, 4, 0.5, lambda x, y: 1.0)  # x, y in 0..1.5, the rim at x = 0
+    face = [m.add_node([-0.1, 0.5 * i, 0.55]) for i in range(4)]  # under the rim
+    low = [m.add_node([-0.1, 0.5 * i, 0.1]) for i in range(4)]
+    for i in range(4):
+        m.add_edge(int(top[i, 0]), face[i], ("pos",))
+        m.add_edge(face[i], low[i], ("pos",))
+        if i + 1 < 4:
+            m.add_edge(face[i], face[i + 1], ("pos",))
+            m.add_edge(low[i], low[i + 1], ("pos",))
+    st = m.state
+    eye = (1.0, 0.75, 1.65)  # the robot on the top
+    rng = np.random.default_rng(0)
+    for i in range(4):  # the rim's inputs: half on the top, half on the face below it
+        s = int(m.slots_of([int(top[i, 0])])[0])
+        y0 = 0.5 * i
+        for k in range(40):
+            if k % 2:
+                x, y, z = rng.uniform(0.0, 0.25), y0 + rng.uniform(-0.25, 0.25), 1.0
+            else:
+                x, y, z = -0.02, y0 + rng.uniform(-0.25, 0.25), rng.uniform(0.75, 1.0)
+            G.add_evidence(st.evidence, s, x, y, z, *eye)
+        own = np.zeros(3)
+        G._point_normal(st.evidence, s, G.BLEND_MIN_POINTS, own)
+        assert own[2] < COS_NOR, f"the rim's own inputs straddle the edge: {own.round(2)}"
+    _see(m, np.array(eye))
+    _refresh(m)
+    rows = m.rows_of(top[:, 0])
+    slope = np.degrees(np.arccos(m.normals[rows, 2]))
+    assert (slope < 5.0).all(), f"rim nodes take the top's level, slopes {slope.round(1)}"
+    assert m.traversable[rows].all(), "the rim of a platform top is traversable"
+    assert m.traversable[m.rows_of(top[:, 1:].ravel())].all()
+    faces = m.rows_of(face)
+    assert not m.traversable[faces].any(), "the face under the rim is no ground"
+    assert (np.abs(m.normals[faces, 2]) < 0.5).all(), (
+        f"face normals stay near horizontal: {m.normals[faces].round(2)}"
+    )

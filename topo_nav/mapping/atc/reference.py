@@ -26,6 +26,9 @@ from topo_nav.maps.geometry import (
     EVIDENCE_WINDOW,
     POINT_MAX_THICKNESS,
     POINT_MIN_SPREAD,
+    RIM_DROP_SLOPE,
+    RIM_MIN_DROP,
+    RIM_MIN_SPREAD,
     SIDE_DECIDED,
     SIDE_MIN_INPUTS,
     UNDERSIDE_MARGIN,
@@ -284,6 +287,26 @@ class ATCDTReference:
             return _orient_up(vec[:, 0].copy())
         return None
 
+    def _rim_normal(self, i: int, nbrs: list[int]) -> NDArray[np.float64] | None:
+        """``geometry._rim_normal``: the PCA of node ``i`` and its neighbours on its
+        level (those more than RIM_MIN_DROP below it and steeper than 30° down left
+        out, the rest spread, level and seen from above), or None."""
+        d = self.pos[nbrs] - self.pos[i]
+        drop = -d[:, 2]
+        below = (drop > RIM_MIN_DROP) & (drop > RIM_DROP_SLOPE * np.hypot(d[:, 0], d[:, 1]))
+        if not below.any() or int((~below).sum()) < 2:
+            return None
+        pts = np.vstack([self.pos[i], self.pos[np.asarray(nbrs)[~below]]])
+        centred = pts - pts.mean(axis=0)
+        w, vec = np.linalg.eigh(centred.T @ centred / len(pts))
+        if not w[2] > 0.0 or w[1] < RIM_MIN_SPREAD * w[2]:
+            return None
+        n = _orient_up(vec[:, 0].copy())
+        if n[2] < self.cos_nor or self.evidence[i, S.EV_N] < SIDE_MIN_INPUTS:
+            return None
+        view = self.evidence[i, S.EV_VIEW : S.EV_VIEW + 3]
+        return n if float(view @ n) >= SIDE_DECIDED and view[2] >= SIDE_DECIDED else None
+
     def _normal(self, i: int) -> tuple[NDArray[np.float64], bool]:
         """(normal, known): the graph PCA (unless the node's own inputs, planar and
         many, disagree by more than the nor angle), else the PCA of the node's inputs,
@@ -302,6 +325,9 @@ class ATCDTReference:
                 centred = pts - pts.mean(axis=0)
                 w, vec = np.linalg.eigh(centred.T @ centred / len(pts))
                 if w[1] > _COLLINEAR_RATIO * w[2]:
+                    rim = self._rim_normal(i, nbrs)
+                    if rim is not None:
+                        return rim, True
                     graph = _orient_up(vec[:, 0].copy())
                     own = self._point_normal(i, BLEND_MIN_POINTS)
                     if own is not None and abs(float(graph @ own)) <= self.cos_nor:

@@ -166,7 +166,8 @@ def _rim_normal(st: S.MapState, s: int, cos_nor: float, out: NDArray[np.float64]
     top), its normal is within the nor angle of level (|n_z| >= ``cos_nor``) and the
     node's own inputs were seen from above, in height and in front of that level
     (``SIDE_MIN_INPUTS``, ``SIDE_DECIDED`` for both: a rim is seen from its top; a
-    wall's upper nodes seen from the floor, a face seen edge-on, are not). Any other node keeps the plain graph PCA."""
+    wall's upper nodes seen from the floor, a face seen edge-on, are not). Any other
+    node keeps the plain graph PCA."""
     kmax = st.nbr.shape[1]
     pts = np.empty((kmax + 1, 3))
     pts[0] = st.pos[s]

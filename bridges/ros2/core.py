@@ -136,6 +136,10 @@ class BridgeCore:
         )
         # clouds waiting for their transforms: (points, frame, stamp, received)
         self._pending: deque[tuple[NDArray[np.float32], str, float, float]] = deque()
+        # why waiting clouds were lost, and the longest wait of a mapped one (s): a
+        # queue that overflows (superseded) is a slow node, a timeout is a late TF
+        self.lost_waiting = {"superseded": 0, "timed_out": 0}
+        self.longest_wait = 0.0
         self._drain_lock = threading.Lock()
         self._mount_source = ""
         self._pose: tuple[NDArray[np.float64], float] | None = None
@@ -251,6 +255,7 @@ class BridgeCore:
         with self.lock:
             if len(self._pending) >= self.pending_limit:
                 old = self._pending.popleft()
+                self.lost_waiting["superseded"] += 1
                 self.drops.drop("no_transform", f"cloud at {old[2]:.3f} superseded while waiting")
             self._pending.append((points, frame, stamp, received))
         return CloudOutcome(waiting=True, received=received, stamp=stamp)
@@ -278,7 +283,9 @@ class BridgeCore:
                         self._pending.popleft()
                 if outcome is not None:
                     out.append(outcome)
+                    self.longest_wait = max(self.longest_wait, now - received)
                 else:
+                    self.lost_waiting["timed_out"] += 1
                     self.drops.drop(
                         "no_transform",
                         f"no transform {self.settings.global_frame} <- {frame!r} at "
@@ -480,6 +487,8 @@ class BridgeCore:
                 "frames": self.frames,
                 "clouds": self.clouds_received,
                 "pending_clouds": len(self._pending),
+                "clouds_lost_waiting": dict(self.lost_waiting),
+                "longest_wait_s": round(self.longest_wait, 3),
                 "nodes": len(m),
                 "traversable": int(np.count_nonzero(m.traversable)) if len(m) else 0,
                 "revision": int(m.revision),

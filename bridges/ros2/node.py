@@ -90,6 +90,7 @@ class NavNode(LifecycleNode):
         self.core: BridgeCore | None = None
         self.active = False
         self._configured: list[Any] = []  # publishers, services, TF subscriptions
+        self._drain: Any = None  # guard condition: TF came for waiting clouds (sensors group)
         self._activated: list[Any] = []  # input subscriptions and timers
         self.servers: NavigationServers | None = None
         self._goal: Any = None
@@ -210,6 +211,8 @@ class NavNode(LifecycleNode):
                 sub(Odometry, "Odometry", self._on_odometry, qos.SENSOR,
                     callback_group=self._tf_group, qos_overriding_options=overrides)
             )  # fmt: skip
+        self._drain = self.create_guard_condition(self._retry_clouds, callback_group=self._sensors)
+        self._activated.append(self._drain)
         self._start_timers()
         self.active = True
         self._publish_odom_link()
@@ -251,9 +254,12 @@ class NavNode(LifecycleNode):
         return ret
 
     def _teardown_inputs(self) -> None:
+        self._drain = None
         for entity in self._activated:
             if hasattr(entity, "timer_period_ns"):
                 self.destroy_timer(entity)
+            elif hasattr(entity, "trigger"):
+                self.destroy_guard_condition(entity)
             else:
                 self.destroy_subscription(entity)
         self._activated = []
@@ -405,10 +411,12 @@ class NavNode(LifecycleNode):
                     f"relocalization: {rec.parent} -> {rec.child} jumped {jump.distance:.2f} m "
                     f"({math.degrees(jump.angle):.1f} deg) at {jump.stamp:.3f}: replanning"
                 )
-        if self.active and core.pending:
+        if self.active and core.pending and self._drain is not None:
             # a cloud that came before its transform is mapped now, not at the next
-            # retry tick (up to RETRY_PERIOD_S of latency otherwise)
-            self._retry_clouds()
+            # retry tick, but in the sensors group: mapping here held up the next TF
+            # messages behind the clouds, and under load waiting clouds timed out
+            # with their transforms already received, unread
+            self._drain.trigger()
 
     def _on_odometry(self, msg: Odometry) -> None:
         if self.core is None:

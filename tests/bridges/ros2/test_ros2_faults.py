@@ -119,11 +119,6 @@ def test_thirty_percent_of_clouds_dropped(rig: Rig) -> None:
         rig.set_sim(fault_cloud_drop=0.0)
 
 
-@pytest.mark.xfail(
-    reason="known regression since the issue 14/17 merges: 6-8 % of clouds are superseded "
-    "while waiting for a 200 ms late TF (5 % allowed); open in the issue 13 note",
-    strict=False,
-)
 def test_tf_and_odometry_200_ms_late(rig: Rig) -> None:
     lost_before = rig.drops().get("no_transform", 0)
     frames_before = rig.status()["frames"]
@@ -143,7 +138,11 @@ def test_tf_and_odometry_200_ms_late(rig: Rig) -> None:
         assert max(ages) >= 0.2, f"the node's transform age never showed the delay: {ages}"
         frames = rig.status()["frames"] - frames_before
         lost = rig.drops().get("no_transform", 0) - lost_before
-        assert frames > 30 and lost <= 0.05 * frames, f"{lost} of {frames} clouds lost"
+        st = rig.status()
+        assert frames > 30 and lost <= 0.05 * frames, (
+            f"{lost} of {frames} clouds lost ({st.get('clouds_lost_waiting')}, longest wait "
+            f"{st.get('longest_wait_s')} s, last cloud {st.get('last_cloud_ms')} ms)"
+        )
     finally:
         rig.set_sim(fault_tf_delay=0.0)
 

@@ -113,6 +113,22 @@ def test_a_late_transform_holds_the_cloud_then_maps_it_or_drops_it() -> None:
     core.on_cloud(f2.points, "odom", f2.stamp, t)
     assert core.retry_pending(t + 0.5) == [] and core.pending == 0
     assert core.drops.count("no_transform") == 1, core.drops.as_dict()
+    st = core.status()
+    assert st["clouds_lost_waiting"] == {"superseded": 0, "timed_out": 1}, st
+    assert st["longest_wait_s"] == pytest.approx(0.1), "f1 was mapped 0.1 s after it came"
+
+
+def test_a_full_queue_of_waiting_clouds_supersedes_the_oldest() -> None:
+    core, sim, _ = _core(transform_tolerance=0.2)
+    t = time.monotonic()
+    limit = core.pending_limit
+    for _ in range(limit + 2):  # no transform at all: every cloud waits
+        f = sim.step(Command())
+        assert core.on_cloud(f.points, "odom", f.stamp, t).waiting
+    assert core.pending == limit, f"{core.pending} clouds held, limit {limit}"
+    st = core.status()
+    assert st["clouds_lost_waiting"] == {"superseded": 2, "timed_out": 0}, st
+    assert core.drops.count("no_transform") == 2, core.drops.as_dict()
 
 
 def test_clouds_reach_the_mapper_in_order_when_late_tf_catches_up() -> None:

@@ -62,14 +62,12 @@ POINT_MAX_THICKNESS = 0.25
 # a node with this many planar inputs of its own overrules a graph normal that differs
 # from theirs by more than the nor angle (its neighbours straddle two surfaces)
 BLEND_MIN_POINTS = 20.0
-# a ``pos`` neighbour more than RIM_MIN_DROP (m) below a node and steeper than
-# atan(RIM_DROP_SLOPE) = 30° down from it is on the face under the node's edge, not on
-# its level (a surface within the nor angle, 20°, of level does not fall 30° to a
-# neighbour, even with 0.1 m of node noise over a 0.5 m spacing): the graph PCA of a
-# node on a platform's rim leaves it out when the rest span a level surface
-# (``_rim_normal``)
+# a ``pos`` neighbour more than RIM_MIN_DROP (m) below a node seen from above (above
+# one seen from below) and steeper than the nor angle from it is not on its level: a
+# platform's side face under its rim, a thin deck's other surface. The graph PCA leaves
+# it out when the rest span a level surface (``_rim_normal``); a node on a ramp that
+# loses its downhill neighbours this way keeps the ramp's plane from the others
 RIM_MIN_DROP = 0.05
-RIM_DROP_SLOPE = 0.5773502691896257  # tan 30°
 RIM_MIN_SPREAD = 0.15
 # a flat node is SIDED once it has this many inputs and its side (mean view direction ·
 # normal) is at least SIDE_DECIDED in magnitude (≈ sin 1°: a deck's underside seen from
@@ -159,15 +157,24 @@ def _pca_normal(st: S.MapState, s: int, out: NDArray[np.float64]) -> bool:
 @nb.njit(cache=True)
 def _rim_normal(st: S.MapState, s: int, cos_nor: float, out: NDArray[np.float64]) -> bool:
     """Normal of slot ``s`` from itself and its ``pos`` neighbours *on its level*, into
-    ``out`` (3,): the neighbours more than ``RIM_MIN_DROP`` below it and steeper than
-    30° down (``RIM_DROP_SLOPE``: the face under a rim) left out. True (``out`` written) only when
-    some were left out, at least two remain, they spread over a surface (middle
-    eigenvalue >= ``RIM_MIN_SPREAD`` of the largest: not a row of nodes along a wall's
-    top), its normal is within the nor angle of level (|n_z| >= ``cos_nor``) and the
-    node's own inputs were seen from above, in height and in front of that level
-    (``SIDE_MIN_INPUTS``, ``SIDE_DECIDED`` for both: a rim is seen from its top; a
-    wall's upper nodes seen from the floor, a face seen edge-on, are not). Any other
-    node keeps the plain graph PCA."""
+    ``out`` (3,). The level is the side its own inputs were seen from in height (mean
+    view z at least ``SIDE_DECIDED`` above or below, ``SIDE_MIN_INPUTS`` inputs): seen
+    from above, the neighbours more than ``RIM_MIN_DROP`` below it and steeper than the
+    nor angle down (the face under a rim, the underside under a thin deck's top) are
+    left out; seen from below, those as far above it (the top over a deck's
+    underside). True (``out`` written) only when some were left out, at least two
+    remain, they spread over a surface (middle eigenvalue >= ``RIM_MIN_SPREAD`` of the
+    largest: not a row of nodes along a wall's top), its normal is within the nor angle
+    of level (|n_z| >= ``cos_nor``) and the inputs are on that side of it too (view ·
+    normal at least ``SIDE_DECIDED`` in the same direction). Any other node (a wall,
+    whose other neighbours span the wall; a node with no other level beside it) keeps
+    the plain graph PCA."""
+    ev = st.evidence
+    vw = S.EV_VIEW
+    if ev[s, S.EV_N] < SIDE_MIN_INPUTS or abs(ev[s, vw + 2]) < SIDE_DECIDED:
+        return False
+    sign = 1.0 if ev[s, vw + 2] > 0.0 else -1.0
+    steep = np.sqrt(max(1.0 - cos_nor * cos_nor, 0.0)) / cos_nor  # tan of the nor angle
     kmax = st.nbr.shape[1]
     pts = np.empty((kmax + 1, 3))
     pts[0] = st.pos[s]
@@ -179,8 +186,8 @@ def _rim_normal(st: S.MapState, s: int, cos_nor: float, out: NDArray[np.float64]
             continue
         dx = st.pos[j, 0] - st.pos[s, 0]
         dy = st.pos[j, 1] - st.pos[s, 1]
-        drop = st.pos[s, 2] - st.pos[j, 2]
-        if drop > RIM_MIN_DROP and drop > RIM_DROP_SLOPE * np.sqrt(dx * dx + dy * dy):
+        off = sign * (st.pos[s, 2] - st.pos[j, 2])  # how far it lies beyond the seen side
+        if off > RIM_MIN_DROP and off > steep * np.sqrt(dx * dx + dy * dy):
             dropped += 1
             continue
         pts[n] = st.pos[j]
@@ -205,10 +212,8 @@ def _rim_normal(st: S.MapState, s: int, cos_nor: float, out: NDArray[np.float64]
     _orient_up(nrm)
     if nrm[2] < cos_nor:
         return False
-    ev = st.evidence
-    vw = S.EV_VIEW
     side = ev[s, vw] * nrm[0] + ev[s, vw + 1] * nrm[1] + ev[s, vw + 2] * nrm[2]
-    if ev[s, S.EV_N] < SIDE_MIN_INPUTS or side < SIDE_DECIDED or ev[s, vw + 2] < SIDE_DECIDED:
+    if sign * side < SIDE_DECIDED:
         return False
     out[:] = nrm
     return True

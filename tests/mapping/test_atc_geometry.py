@@ -303,3 +303,31 @@ def test_a_rim_node_joined_to_the_face_below_keeps_the_level_of_its_top() -> Non
     assert (np.abs(m.normals[faces, 2]) < 0.5).all(), (
         f"face normals stay near horizontal: {m.normals[faces].round(2)}"
     )
+
+
+def test_a_thin_deck_underside_joined_to_its_top_stays_an_underside() -> None:
+    """Issue 17, bridge world: the underside of a 0.25 m deck shares ``pos`` edges with
+    the top (thinner than V_thv); seen from the corridor floor at a grazing angle, the
+    blended graph normal tilted 8-12° towards the sensor and its side read above 0,
+    so underside nodes became traversable under the top, the drop rule took every top
+    node for an edge and the top fell out of the planning graph. Seen from below, a
+    node's level leaves out the neighbours steeply above it."""
+    m = TopoMap(cell_size=0.5)
+    top = _grid(m, 4, 0.5, lambda x, y: 1.0)
+    under = _grid(m, 4, 0.5, lambda x, y: 0.75)
+    st = m.state
+    for i in range(4):  # the deck is thinner than V_thv: its surfaces share edges
+        for j in range(3):
+            m.add_edge(int(under[i, j]), int(top[i, j + 1]), ("pos",))
+    for s in G.live_slots(st):  # top: seen from above; underside: from far along the floor
+        low = st.pos[s, 2] < 0.9
+        eye = (-1.5, st.pos[s, 1] + 1.0, 0.65) if low else (0.75, 0.75, 1.65)
+        for _ in range(20):
+            G.add_evidence(st.evidence, int(s), *st.pos[s], *eye)
+    _refresh(m)
+    u, t = m.rows_of(under.ravel()), m.rows_of(top.ravel())
+    assert m.underside[u].all() and not m.traversable[u].any(), (
+        f"underside nodes: underside {m.underside[u].sum()}/16, "
+        f"traversable {m.traversable[u].sum()}, normals {m.normals[u].round(2)}"
+    )
+    assert m.traversable[t].all() and not m.underside[t].any(), "the top stays ground"

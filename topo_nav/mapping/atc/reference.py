@@ -26,7 +26,6 @@ from topo_nav.maps.geometry import (
     EVIDENCE_WINDOW,
     POINT_MAX_THICKNESS,
     POINT_MIN_SPREAD,
-    RIM_DROP_SLOPE,
     RIM_MIN_DROP,
     RIM_MIN_SPREAD,
     SIDE_DECIDED,
@@ -288,24 +287,29 @@ class ATCDTReference:
         return None
 
     def _rim_normal(self, i: int, nbrs: list[int]) -> NDArray[np.float64] | None:
-        """``geometry._rim_normal``: the PCA of node ``i`` and its neighbours on its
-        level (those more than RIM_MIN_DROP below it and steeper than 30° down left
-        out, the rest spread, level and seen from above), or None."""
-        d = self.pos[nbrs] - self.pos[i]
-        drop = -d[:, 2]
-        below = (drop > RIM_MIN_DROP) & (drop > RIM_DROP_SLOPE * np.hypot(d[:, 0], d[:, 1]))
-        if not below.any() or int((~below).sum()) < 2:
+        """``geometry._rim_normal``: the PCA of node ``i`` and its neighbours on the
+        level it was seen from (those more than RIM_MIN_DROP beyond that side and
+        steeper than the nor angle left out, the rest spread, level, seen from that side), or
+        None."""
+        view = self.evidence[i, S.EV_VIEW : S.EV_VIEW + 3]
+        if self.evidence[i, S.EV_N] < SIDE_MIN_INPUTS or abs(view[2]) < SIDE_DECIDED:
             return None
-        pts = np.vstack([self.pos[i], self.pos[np.asarray(nbrs)[~below]]])
+        sign = 1.0 if view[2] > 0.0 else -1.0
+        d = self.pos[nbrs] - self.pos[i]
+        off = -sign * d[:, 2]
+        steep = math.sqrt(max(1.0 - self.cos_nor**2, 0.0)) / self.cos_nor
+        beyond = (off > RIM_MIN_DROP) & (off > steep * np.hypot(d[:, 0], d[:, 1]))
+        if not beyond.any() or int((~beyond).sum()) < 2:
+            return None
+        pts = np.vstack([self.pos[i], self.pos[np.asarray(nbrs)[~beyond]]])
         centred = pts - pts.mean(axis=0)
         w, vec = np.linalg.eigh(centred.T @ centred / len(pts))
         if not w[2] > 0.0 or w[1] < RIM_MIN_SPREAD * w[2]:
             return None
         n = _orient_up(vec[:, 0].copy())
-        if n[2] < self.cos_nor or self.evidence[i, S.EV_N] < SIDE_MIN_INPUTS:
+        if n[2] < self.cos_nor:
             return None
-        view = self.evidence[i, S.EV_VIEW : S.EV_VIEW + 3]
-        return n if float(view @ n) >= SIDE_DECIDED and view[2] >= SIDE_DECIDED else None
+        return n if sign * float(view @ n) >= SIDE_DECIDED else None
 
     def _normal(self, i: int) -> tuple[NDArray[np.float64], bool]:
         """(normal, known): the graph PCA (unless the node's own inputs, planar and

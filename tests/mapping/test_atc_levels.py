@@ -47,11 +47,18 @@ def test_no_node_is_learned_between_the_underside_and_the_top(sided: ATCDT) -> N
 
 def test_without_sided_winners_the_two_surfaces_mix() -> None:
     """The paper's Step 2 (nearest node, whatever side): top nodes win the underside's
-    inputs, learn that they were seen from below and stop being traversable — what the
-    sided rule prevents."""
+    inputs, learn that they were seen from below and stop being traversable, and
+    underside nodes read traversable — what the sided rule prevents. (The level normals,
+    ``geometry._rim_normal``, leave fewer of them than before: 1 top and 1 underside
+    node on this scene, seed 0, against 3 or more top nodes.)"""
     m = _learn(False).map_
-    top = m.positions[:, 2] > 1.1
-    assert (~m.traversable[top]).sum() >= 3, "the mixing this test guards against is gone"
+    z = m.positions[:, 2]
+    top, under = z > 1.1, (z > 0.7) & (z < 0.9)
+    wrong_top, wrong_under = (~m.traversable[top]).sum(), m.traversable[under].sum()
+    assert wrong_top >= 1 and wrong_under >= 1, (
+        f"the mixing this test guards against is gone: {wrong_top} top nodes not "
+        f"traversable, {wrong_under} underside nodes traversable"
+    )
 
 
 def test_deletion_judges_each_level_only_from_its_own_side(sided: ATCDT) -> None:

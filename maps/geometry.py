@@ -110,6 +110,26 @@ def _perpendicular_to_line(prev: NDArray[np.float64], d: NDArray[np.float64]) ->
 
 
 @nb.njit(cache=True)
+def _eig_of_points(
+    pts: NDArray[np.float64], n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Ascending eigenvalues (3,) and eigenvectors (3, 3, columns) of the covariance of
+    the first ``n`` rows of ``pts`` (m)."""
+    mean = np.zeros(3)
+    for i in range(n):
+        mean += pts[i]
+    mean /= n
+    cov = np.zeros((3, 3))
+    for i in range(n):
+        dx = pts[i] - mean
+        for a in range(3):
+            for b in range(3):
+                cov[a, b] += dx[a] * dx[b]
+    cov /= n
+    return np.linalg.eigh(cov)
+
+
+@nb.njit(cache=True)
 def _pca_normal(st: S.MapState, s: int, out: NDArray[np.float64]) -> bool:
     """Normal of slot ``s`` from itself and its ``pos`` neighbours, into ``out`` (3,);
     True when the neighbours determine the plane (at least two, not on one line)."""
@@ -126,10 +146,6 @@ def _pca_normal(st: S.MapState, s: int, out: NDArray[np.float64]) -> bool:
     if n == 1:
         _orient_up(out)
         return False
-    mean = np.zeros(3)
-    for i in range(n):
-        mean += pts[i]
-    mean /= n
     if n == 2:
         d = pts[1] - pts[0]
         dn = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
@@ -137,14 +153,7 @@ def _pca_normal(st: S.MapState, s: int, out: NDArray[np.float64]) -> bool:
             _perpendicular_to_line(out, d / dn)
         _orient_up(out)
         return False
-    cov = np.zeros((3, 3))
-    for i in range(n):
-        dx = pts[i] - mean
-        for a in range(3):
-            for b in range(3):
-                cov[a, b] += dx[a] * dx[b]
-    cov /= n
-    w, v = np.linalg.eigh(cov)
+    w, v = _eig_of_points(pts, n)
     if w[1] <= _COLLINEAR_RATIO * w[2]:
         _perpendicular_to_line(out, v[:, 2].copy())
         _orient_up(out)
@@ -194,18 +203,7 @@ def _rim_normal(st: S.MapState, s: int, cos_nor: float, out: NDArray[np.float64]
         n += 1
     if dropped == 0 or n < 3:
         return False
-    mean = np.zeros(3)
-    for i in range(n):
-        mean += pts[i]
-    mean /= n
-    cov = np.zeros((3, 3))
-    for i in range(n):
-        dxyz = pts[i] - mean
-        for a in range(3):
-            for b in range(3):
-                cov[a, b] += dxyz[a] * dxyz[b]
-    cov /= n
-    w, v = np.linalg.eigh(cov)
+    w, v = _eig_of_points(pts, n)
     if not w[2] > 0.0 or w[1] < RIM_MIN_SPREAD * w[2]:
         return False
     nrm = v[:, 0].copy()

@@ -77,6 +77,7 @@ def test_json_has_every_figure_per_condition(outputs: tuple[Path, dict, int]) ->
     )
     assert conds["plain"]["gaze_share"]["mean"] == 0.0
     assert doc["seed"] == 3 and doc["config"]["attention"]["enabled"] is True
+    assert doc["runs_completed"] == doc["runs"] == 1, "the checkpoint after each run index"
 
 
 @pytest.mark.slow

@@ -308,9 +308,13 @@ def attention(options: ExperimentOptions) -> dict[str, Any]:
         n: {c: [] for c in conditions} for n in worlds
     }
     t0 = time.perf_counter()
+    total = len(names) * len(conditions) * options.runs
+    doc: dict[str, Any] = {}
     with make_viz(options.rrd, "topo-nav-attention", required=options.rrd is not None) as viz:
-        for name, spec in names.items():
-            for r in range(options.runs):
+        # run-major: after every run index the outputs hold that many complete runs of
+        # every world and condition, so a stopped experiment leaves balanced figures
+        for r in range(options.runs):
+            for name, spec in names.items():
                 world = world_for_run(spec, run_seed(options.seed, r))
                 robot = world.load_profile()
                 for cond in conditions:
@@ -323,15 +327,16 @@ def attention(options: ExperimentOptions) -> dict[str, Any]:
                         done = sum(len(v) for by in results.values() for v in by.values())
                         options.progress(
                             ProgressStep(
-                                done=done,
-                                total=len(names) * len(conditions) * options.runs,
-                                note=_progress_line(rec, options.runs),
+                                done=done, total=total, note=_progress_line(rec, options.runs)
                             )
                         )
                     if r != RECORDED_RUN:
                         rec.final = None  # keep only what the figures draw
-    doc = document(worlds, config, options, results, time.perf_counter() - t0)
-    write_outputs(doc, options, worlds, results, config)
+            doc = document(worlds, config, options, results, time.perf_counter() - t0)
+            doc["runs_completed"] = r + 1
+            write_outputs(
+                doc, options, worlds, results, config, figures=r == 0 or r + 1 == options.runs
+            )
     return doc
 
 

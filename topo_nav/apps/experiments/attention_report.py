@@ -187,9 +187,12 @@ def write_outputs(
     worlds: dict[str, Any],
     results: dict[str, dict[str, list[RunRecord]]],
     config: Config,
+    *,
+    figures: bool = True,
 ) -> None:
-    """JSON (and the config it used next to it) and one PNG per world (default: next
-    to the JSON)."""
+    """JSON (and the config it used next to it) and, with ``figures``, one PNG per world
+    (default: next to the JSON; the figures draw the recorded run only, so the experiment
+    redraws them after the first and the last run)."""
     import json
     from pathlib import Path
 
@@ -198,10 +201,12 @@ def write_outputs(
         png = options.json_out.with_suffix(".png")
     if png is not None:
         doc["png"] = {}
+        for name in results:
+            doc["png"][name] = str(Path(png).with_name(f"{Path(png).stem}-{name}.png"))
+    if png is not None and figures:
         for name, by_cond in results.items():
             path = Path(png).with_name(f"{Path(png).stem}-{name}.png")
             plot(path, worlds[name], by_cond)
-            doc["png"][name] = str(path)
     if options.json_out is not None:
         cfg = write_config(config, options.json_out.parent, options.json_out.stem + ".config.yaml")
         doc["config_file"] = str(cfg)

@@ -133,6 +133,15 @@ def test_relearning_on_the_gaze_points_resolves_the_protrusion(gazed: Run) -> No
     assert gazed.covered_after_approach >= 1, "no non-traversable node on the 50 mm protrusion"
 
 
+def test_the_resolved_protrusion_stays_an_obstacle_while_the_robot_backs_away(gazed: Run) -> None:
+    """Backing off 1.2 m, the coarse far view erodes the map's non-traversable nodes on
+    the protrusion (measured: gone 15-25 frames into the retreat); the obstacle set the
+    navigator vetoes on holds what close data resolved (``local/resolved.py``)."""
+    obs = gazed.local.obstacle_points()
+    on = np.all(np.abs(obs[:, :2] - BUMP) < 0.1, axis=1) & (obs[:, 2] <= 0.1)
+    assert on.sum() >= 1, "the resolved 50 mm protrusion was lost after the retreat"
+
+
 def test_withholding_the_gaze_points_leaves_it_unresolved(withheld: Run) -> None:
     """Everything else equal (seed, script, far frames), relearning without the points
     acquired while gazing or within the trigger distance resolves nothing."""

@@ -37,6 +37,7 @@ from topo_nav.local.attention import (
 from topo_nav.local.gaze import GazeController
 from topo_nav.local.gng.dt import GNGDT
 from topo_nav.local.gng.embodiment import apply_embodiment
+from topo_nav.local.resolved import ResolvedObstacles
 from topo_nav.local.viewpoint import regions_in_view
 from topo_nav.maps import TopoMap, geometry
 
@@ -123,6 +124,12 @@ class LocalMapper:
         self.near_distance = g.trigger_distance if near is None else near
         self.last_attention: AttentionResult | None = None
         self._streaks = Streaks()
+        # obstacles resolved from close data, held against far data (local/resolved.py)
+        self.resolved = ResolvedObstacles(
+            close_distance=self.near_distance + self.gaze.disc_radius,
+            match_radius=self.config.attention.r_pos_att,
+            keep_radius=self.config.gng_dt.keep_radius,
+        )
         self._base_z = 0.0
         self._last_xy: tuple[float, float, float] | None = None  # x, y, stamp
         self._yaw = 0.0
@@ -150,12 +157,20 @@ class LocalMapper:
         yaw = math.atan2(frame.pose[1, 0], frame.pose[0, 0])
         self._track_speed(float(position[0]), float(position[1]), yaw, stamp)
         if self.attention_enabled and self.learner.grid_ is not None:
+            last = self.last_attention
+            previous = last.deficient if last is not None else np.zeros((0, 3))
             self.last_attention = update_attention(
                 m, self.learner.grid_, self.config.attention, r_pos=self.config.gng_dt.r_pos,
                 position=position, near_distance=self.near_distance + self.gaze.disc_radius,
                 streaks=self._streaks, in_view=self._in_view(frame), exclude=self._fine(),
             )  # fmt: skip
             attention = attention_positions(m)
+            obs = self._map_obstacles()
+            rise = obs[:, 2] - float(frame.pose[2, 3]) >= 0.5 * self.learner.max_step
+            self.resolved.update(
+                obs[rise], position, self._in_view(frame),
+                anchors=np.concatenate([previous, self.last_attention.deficient]),
+            )  # fmt: skip
         else:
             attention = np.zeros((0, 3))
         pitch: float | None = None
@@ -287,7 +302,19 @@ class LocalMapper:
     def obstacle_points(self) -> NDArray[np.float64]:
         """(O, 3) positions (m) of the non-traversable local nodes the body could meet:
         from ``_OBSTACLE_BELOW`` under the robot base up to the robot's height (small
-        obstacles, kerbs, the foot of walls). The navigator's ``LocalObstacleSource``."""
+        obstacles, kerbs, the foot of walls), and with attention the obstacle points
+        resolved from close data that far data has since eroded from the map
+        (``resolved``). The navigator's ``LocalObstacleSource``."""
+        now = self._map_obstacles()
+        held = self.resolved.points
+        if len(held) == 0:
+            return now
+        h = held[:, 2] - self._base_z
+        held = held[(h >= -_OBSTACLE_BELOW) & (h <= self.robot.footprint.height)]
+        return np.concatenate([now, held]) if len(held) else now
+
+    def _map_obstacles(self) -> NDArray[np.float64]:
+        """(O, 3) the map's non-traversable nodes in the obstacle band."""
         m = self.map_
         if len(m) == 0:
             return np.zeros((0, 3))

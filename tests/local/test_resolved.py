@@ -12,8 +12,8 @@ NONE = np.zeros((0, 3))
 
 def held() -> ResolvedObstacles:
     r = ResolvedObstacles(close_distance=0.65, match_radius=0.05, keep_radius=8.0)
-    r.update(BUMP, np.array([0.5, 0.0, 0.0]))  # seen from 0.5 m
-    assert len(r) == 1, "a close obstacle node is taken up"
+    r.update(BUMP, np.array([0.5, 0.0, 0.0]), anchors=BUMP)  # seen from 0.5 m
+    assert len(r) == 1, "a close obstacle node near an anchor is taken up"
     return r
 
 
@@ -38,10 +38,12 @@ def test_close_data_in_view_revises_it() -> None:
     assert len(r) == 0 and r.dropped == 1, "close, in view and no obstacle node: dropped"
 
 
-def test_only_close_nodes_are_taken_up() -> None:
+def test_only_close_nodes_near_an_anchor_are_taken_up() -> None:
     r = ResolvedObstacles(close_distance=0.65, match_radius=0.05, keep_radius=8.0)
-    r.update(np.array([[3.0, 0.0, 0.05]]), np.array([0.5, 0.0, 0.0]))
-    assert len(r) == 0, f"took up {r.points.tolist()} seen from 2.5 m"
+    far = np.array([[3.0, 0.0, 0.05]])
+    stray = np.array([[0.8, 0.4, 0.05]])
+    r.update(np.concatenate([far, stray]), np.array([0.5, 0.0, 0.0]), anchors=BUMP)
+    assert len(r) == 0, f"took up {r.points.tolist()} (too far, or no anchor near)"
 
 
 def test_points_beyond_keep_radius_are_forgotten_and_cells_deduplicated() -> None:
@@ -50,11 +52,3 @@ def test_points_beyond_keep_radius_are_forgotten_and_cells_deduplicated() -> Non
     assert len(r) == 1 and r.points[0, 0] == 1.005, "one point per 2.5 cm cell, the latest"
     r.update(NONE, np.array([10.0, 0.0, 0.0]))
     assert len(r) == 0, "forgotten beyond keep_radius"
-
-
-def test_relearned_obstacle_nodes_are_taken_up_at_any_distance() -> None:
-    """Relearning only runs on what the near zone acquired, so its non-traversable
-    nodes are close data's verdict even when the base stopped just beyond the zone."""
-    r = ResolvedObstacles(close_distance=0.65, match_radius=0.05, keep_radius=8.0)
-    r.update(NONE, np.array([0.3, 0.0, 0.0]), relearned=BUMP)  # 0.7 m off
-    assert np.allclose(r.points, BUMP), "a relearned obstacle node 0.7 m away was not held"

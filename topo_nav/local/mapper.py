@@ -157,13 +157,20 @@ class LocalMapper:
         yaw = math.atan2(frame.pose[1, 0], frame.pose[0, 0])
         self._track_speed(float(position[0]), float(position[1]), yaw, stamp)
         if self.attention_enabled and self.learner.grid_ is not None:
+            last = self.last_attention
+            previous = last.deficient if last is not None else np.zeros((0, 3))
             self.last_attention = update_attention(
                 m, self.learner.grid_, self.config.attention, r_pos=self.config.gng_dt.r_pos,
                 position=position, near_distance=self.near_distance + self.gaze.disc_radius,
                 streaks=self._streaks, in_view=self._in_view(frame), exclude=self._fine(),
             )  # fmt: skip
             attention = attention_positions(m)
-            self._update_resolved(frame)
+            obs = self._map_obstacles()
+            rise = obs[:, 2] - float(frame.pose[2, 3]) >= 0.5 * self.learner.max_step
+            self.resolved.update(
+                obs[rise], position, self._in_view(frame),
+                anchors=np.concatenate([previous, self.last_attention.deficient]),
+            )  # fmt: skip
         else:
             attention = np.zeros((0, 3))
         pitch: float | None = None
@@ -306,34 +313,15 @@ class LocalMapper:
         held = held[(h >= -_OBSTACLE_BELOW) & (h <= self.robot.footprint.height)]
         return np.concatenate([now, held]) if len(held) else now
 
-    def _update_resolved(self, frame: Frame) -> None:
-        """Hand the frame's verdict to ``resolved``: the non-traversable nodes at least
-        half the climbable step above the base (a small obstacle rises; noisy nodes
-        under the floor do not count), the relearned ones among them whatever the
-        distance (relearning only runs in the near zone), the others when close."""
-        keep = self._obstacle_mask()
-        obs = self.map_.positions[keep]
-        fine_all = self._fine()
-        fine = fine_all[keep] if fine_all is not None else np.zeros(len(obs), np.bool_)
-        rise = obs[:, 2] - self._base_z >= 0.5 * self.learner.max_step
-        self.resolved.update(
-            obs[rise & ~fine], frame.position, self._in_view(frame), relearned=obs[rise & fine],
-        )  # fmt: skip
-
     def _map_obstacles(self) -> NDArray[np.float64]:
         """(O, 3) the map's non-traversable nodes in the obstacle band."""
-        return self.map_.positions[self._obstacle_mask()]
-
-    def _obstacle_mask(self) -> NDArray[np.bool_]:
-        """(N,) over the live nodes: non-traversable, from ``_OBSTACLE_BELOW`` under the
-        base up to the robot's height."""
         m = self.map_
         if len(m) == 0:
-            return np.zeros(0, np.bool_)
-        h = m.positions[:, 2] - self._base_z
-        return np.asarray(
-            (~m.traversable) & (h >= -_OBSTACLE_BELOW) & (h <= self.robot.footprint.height)
-        )
+            return np.zeros((0, 3))
+        pos = m.positions
+        h = pos[:, 2] - self._base_z
+        keep = (~m.traversable) & (h >= -_OBSTACLE_BELOW) & (h <= self.robot.footprint.height)
+        return pos[keep]
 
 
 def _polyline_distance(pts: NDArray[np.float64], line: NDArray[np.float64]) -> NDArray[np.float64]:

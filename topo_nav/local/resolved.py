@@ -11,11 +11,7 @@ resolved on the way out was floor again on the way back (docs/algorithms/gng_dt.
 
 So the local layer keeps a set of *resolved obstacle points*: the positions of the
 non-traversable nodes in the obstacle band seen while the robot base was within the
-near zone (``close_distance``), and of those relearning created wherever the base is
-(relearning only runs on what the near zone acquired; the robot often stops just beyond
-the zone, where a node on the protrusion is 0.65–0.7 m off). The local mapper hands over
-only nodes at least half the climbable step above the base: a small obstacle rises, and
-noisy nodes under the floor round it are not held. Beyond the zone the held points stay, whatever far data makes
+near zone (``close_distance``). Beyond it the held points stay, whatever far data makes
 of the map; a held point is dropped only by a close frame that sees it whole in view and
 has no non-traversable node within ``match_radius`` of it — the mirror of the attention
 rule (far data neither clears an attention node nor un-resolves what close data
@@ -42,6 +38,7 @@ class ResolvedObstacles:
         match_radius: a close, in-view held point is kept while a non-traversable node
             lies within this distance (m, 3-D) of it.
         keep_radius: held points farther than this (m, xy) from the base are forgotten.
+        anchor_radius: see ``update`` (m, xy).
         cell: held points are deduplicated on a grid of this cell size (m); the latest
             point of a cell wins.
     """
@@ -52,11 +49,13 @@ class ResolvedObstacles:
         close_distance: float,
         match_radius: float,
         keep_radius: float,
+        anchor_radius: float = 0.1,
         cell: float = 0.025,
     ) -> None:
         self.close_distance = float(close_distance)
         self.match_radius = float(match_radius)
         self.keep_radius = float(keep_radius)
+        self.anchor_radius = float(anchor_radius)
         self.cell = float(cell)
         self.points: NDArray[np.float64] = np.zeros((0, 3))
         self.dropped = 0  # held points revised away by close data (a statistic)
@@ -70,13 +69,15 @@ class ResolvedObstacles:
         base: NDArray[np.floating],
         in_view: InView | None = None,
         *,
-        relearned: NDArray[np.floating] | None = None,
+        anchors: NDArray[np.floating] | None = None,
     ) -> None:
         """One frame: ``obstacles`` (O, 3) the map's non-traversable node positions in
         the obstacle band, ``base`` (3,) the robot base, ``in_view`` which held points
-        (Q, 3) the frame saw whole (``None``: all of them). ``relearned`` (R, 3):
-        obstacle nodes relearning created, taken up at any distance (relearning itself
-        only runs on what the near zone acquired)."""
+        (Q, 3) the frame saw whole (``None``: all of them). ``anchors`` (K, 3): only
+        obstacle nodes within ``anchor_radius`` (xy) of one are taken up — the
+        information-deficient points of the attention nodes (what an attention node
+        asked about), so a noisy node on the floor round the robot is not held;
+        ``None`` takes up every close obstacle node."""
         obs = np.asarray(obstacles, np.float64).reshape(-1, 3)
         b = np.asarray(base, np.float64).reshape(-1)[:2]
         held = self.points
@@ -94,16 +95,18 @@ class ResolvedObstacles:
             held = held[keep]
         if len(obs):
             close = np.hypot(obs[:, 0] - b[0], obs[:, 1] - b[1]) <= self.close_distance
+            if anchors is not None:
+                a = np.asarray(anchors, np.float64).reshape(-1, 3)
+                close[close] &= _any_within(obs[close, :2], a[:, :2], self.anchor_radius)
             held = np.concatenate([held, obs[close]])
-        if relearned is not None:
-            held = np.concatenate([held, np.asarray(relearned, np.float64).reshape(-1, 3)])
         self.points = _dedupe_latest(held, self.cell)
 
 
 def _any_within(
     pts: NDArray[np.float64], others: NDArray[np.float64], radius: float
 ) -> NDArray[np.bool_]:
-    """(P,) whether some row of ``others`` lies within ``radius`` (3-D) of each point."""
+    """(P,) whether some row of ``others`` lies within ``radius`` of each point (rows of
+    the same width: 3-D or xy)."""
     if len(others) == 0:
         return np.zeros(len(pts), np.bool_)
     out = np.zeros(len(pts), np.bool_)

@@ -11,7 +11,12 @@ resolved on the way out was floor again on the way back (docs/algorithms/gng_dt.
 
 So the local layer keeps a set of *resolved obstacle points*: the positions of the
 non-traversable nodes in the obstacle band seen while the robot base was within the
-near zone (``close_distance``). Beyond it the held points stay, whatever far data makes
+near zone (``close_distance``) and lying within ``anchor_radius`` of an attention
+node's information-deficient points (what an attention node asked about; the local
+mapper hands over only nodes at least half the climbable step above the base, so noisy
+nodes under the floor are not held). Taking up every close node, and the relearned ones
+at any distance, held spurious points round the robot until it was hemmed in on
+``attention-tiles`` (gng_dt.md §9.7). Beyond the zone the held points stay, whatever far data makes
 of the map; a held point is dropped only by a close frame that sees it whole in view and
 has no non-traversable node within ``match_radius`` of it — the mirror of the attention
 rule (far data neither clears an attention node nor un-resolves what close data

@@ -137,3 +137,45 @@ def test_a_refresh_edits_the_fused_map_in_place_and_announces_the_change_set() -
     last = updates[-1]
     assert len(last.added) == 1 and len(last.deleted) == 1, (last.added, last.deleted)
     assert 0 < len(last.changed) < len(first) // 2, f"changed {len(last.changed)} of {len(first)}"
+
+
+def test_a_goal_right_after_a_new_alignment_is_planned_on_the_fleet_map() -> None:
+    """Issue 15's intermittent fleet test: b aligned (the frames' version changed) less
+    than ``refresh_s`` after its last fusion, and a goal that came then was planned on
+    the previous planning map (here: the own map alone, before b was aligned), where the
+    place only a has seen is unknown: b explored. ``catch_up`` fuses at once when the
+    peers or frames changed, so the goal is planned on the fleet map."""
+    from topo_nav.core.params.navigation import NavigatorParams
+    from topo_nav.navigation.navigator import Navigator
+
+    own = strip(0.0, 2.0, "b", frame="b/odom")
+    a = strip(0.0, 4.4, "a", frame="a/odom")
+    aligned: dict[str, np.ndarray] = {}
+    version = [0]
+    p = FleetMapProvider(
+        own=MapSource(own), robot_id="b", robot=load_profile("crawler"),
+        params=FleetParams(plan_on="fleet", refresh_s=1e6),  # no paced re-merge in the test
+        cos_nor=math.cos(math.radians(20.0)), contour_gap=math.radians(135.0),
+    )  # fmt: skip
+    parts = [NodeSet.from_topomap(a, "a")]
+    p.connect(lambda: (parts if aligned else [], dict(aligned)), lambda: version[0])
+    assert p.refresh(0.0, force=True) is False and p.map_ is own, "not aligned: the own map"
+    assert p.current, "the own map is the fusion of nothing while b is not aligned"
+    aligned["a"] = transform_xyyaw(6.0, 0.0, 0.0, math.pi)
+    version[0] += 1  # b's alignment adopted
+    assert not p.current and p.refresh(0.5) is False, "paced: no re-merge within refresh_s"
+    nav = Navigator(
+        mapper=p, robot=load_profile("crawler"), params=NavigatorParams(),
+        planner=get_planner("astar", PlannerParams(clearance=0.1)),
+    )  # fmt: skip
+    nav.step((0.2, 0.0, 0.0), 0.5)
+    stale = nav.go_to((5.6, 0.0))
+    assert nav.plan is not None and nav.plan.subgoal, (
+        f"on the stale map the goal is unknown (the race this guards): {stale.status}"
+    )
+    assert p.catch_up() and p.current, "catch_up must fuse the new alignment at once"
+    assert p.catch_up() is False, "nothing changed since: no second fusion"
+    handle = nav.go_to((5.6, 0.0))
+    assert nav.plan is not None and not nav.plan.subgoal, f"explored: {handle.status}"
+    assert nav.plan.length >= 5.2, f"plan of {nav.plan.length:.2f} m to x = 5.6"
+    nav.close()

@@ -27,11 +27,12 @@ older nodes within the vigilance (``maps.merge``); a place this robot still hold
 No peers, or this robot not aligned yet: ``map_`` is the own map itself (nothing is
 copied). Otherwise the fused map is recomputed at most every ``refresh_s`` of the
 frames' time on own updates, and by ``refresh()`` when the peers changed (the bridge
-calls it). The first fusion creates the fused ``TopoMap``; every later one edits that
-same object into the new result (``maps.sync.sync_map``: nodes added, moved, removed
-and changed by id, in one revision), so the planner patches its graph from the change
-set instead of rebuilding it; each is announced with what it added, changed and
-deleted.
+calls it); a goal is planned on a fusion of the peers and frames as they are when it
+comes (``catch_up``, which the bridge calls first). The first fusion creates the fused
+``TopoMap``; every later one edits that same object into the new result
+(``maps.sync.sync_map``: nodes added, moved, removed and changed by id, in one
+revision), so the planner patches its graph from the change set instead of rebuilding
+it; each is announced with what it added, changed and deleted.
 """
 
 from __future__ import annotations
@@ -173,6 +174,26 @@ class FleetMapProvider:
             self._announce()
         return changed
 
+    @property
+    def current(self) -> bool:
+        """Whether the fused map is built from the peers' parts and frames as they are now
+        (also when no peers are connected: the own map is then the map)."""
+        return self._version is None or self._version() == self._built_version
+
+    def catch_up(self) -> bool:
+        """Fuse now when the peers or the frames changed since the last fusion, however
+        recent it was; True when a new map was made.
+
+        Why: ``refresh_s`` paces re-merges on the frames' clock, so a goal that comes
+        right after a new alignment (or a peer's delta) would be planned on the fused
+        map of the previous transform, or on the own map alone before the first
+        fusion: a goal in a room only the others have seen then looks unknown and the
+        robot explores instead of planning on the fleet map. The bridge calls this
+        before it plans a goal."""
+        if self.current:
+            return False
+        return self.refresh(force=True)
+
     def _announce(self) -> None:
         m = self.map_
         ch = self._changes
@@ -262,6 +283,7 @@ class FleetMapProvider:
             "nodes": len(m),
             "peer_nodes": self.peer_nodes,
             "fused": self._fused is not None,
+            "current": self.current,
             "rebuilds": self.rebuilds,
             "last_changes": None
             if self._changes is None

@@ -101,6 +101,9 @@ def run_b(router: Router, map_a: Path, plan_on: str, *, timeout: float = 300.0) 
             B_START[0] + c * own["x"] - s_ * own["y"],
             B_START[1] + s_ * own["x"] + c * own["y"],
         )
+        # what B's planning map was built from when the goal is sent: its fleet map may
+        # lag the new alignment by up to refresh_s (the goal makes it catch up)
+        out["fleet_map_at_goal"] = st().get("fleet_map")
         t0 = time.monotonic()
         reply = ask(router, keys.robot_key("bravo", "goal"),
                     json.dumps({"x": GOAL[0], "y": GOAL[1], "frame": "map"}).encode())  # fmt: skip

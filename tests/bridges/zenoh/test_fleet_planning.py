@@ -17,23 +17,26 @@ pytest.importorskip("small_gicp")
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-@pytest.mark.xfail(
-    reason="known regression since this stop's merges: robot B sometimes explores on the "
-    "fleet map (the goal in room A not yet known to it); open in the issue 15 note",
-    strict=False,
-)
 def test_robot_b_aligns_and_plans_into_room_a_on_the_fleet_map(
     router: Router, tmp_path: Path
 ) -> None:
     map_a = build_map_a(tmp_path / "alpha.topomap")
     r = run_b(router, map_a, "fleet")
+    print(  # the figures of the issue's note (pytest -rP shows them)
+        f"fleet: driven {r.get('driven_m')} m, shortest known {r.get('shortest_known_m')} m, "
+        f"alignment {r.get('align_error_m')} m / {r.get('align_error_deg')} deg, first plan "
+        f"{r.get('first_plan')}, fleet map when the goal came {r.get('fleet_map_at_goal')}"
+    )
     assert r["exit"] == {"alpha": 0, "bravo": 0}, f"a node did not stop cleanly: {r.get('stderr')}"
     assert r["align_error_m"] <= 0.10, (
         f"alignment off by {r['align_error_m']:.3f} m: {r['alignment']}"
     )
     assert r["align_error_deg"] <= 2.0, f"alignment off by {r['align_error_deg']:.2f}°"
     assert r["goal_reply"]["accepted"], f"the goal in room A was refused: {r['goal_reply']}"
-    assert not r["first_plan"]["subgoal"], "on the fleet map the goal must be known (no exploring)"
+    assert not r["first_plan"]["subgoal"], (
+        f"on the fleet map the goal must be known (no exploring); B's fleet map when the goal "
+        f"came: {r['fleet_map_at_goal']}"
+    )
     assert r["goal"]["status"] == "succeeded", f"robot B did not reach room A: {r['goal']}"
     ratio = r["driven_m"] / r["shortest_known_m"]
     assert ratio <= 1.10, (

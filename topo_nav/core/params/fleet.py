@@ -73,7 +73,8 @@ class FleetParams:
     transform: fleet <- robot as (x m, y m, z m, yaw °), used with ``given``
         (default identity: the robot maps in the fleet frame).
     refresh_s: the planning map is re-merged at most this often (s of the frames'
-        time, default 1.0) when replicas or the own map changed.
+        time, default 1.0) when replicas or the own map changed; a goal that comes
+        meanwhile makes it re-merge first when replicas or transforms changed.
     realign_s: seconds between registrations with ``estimate`` (default 2).
     confirm: a first or a changed transform is adopted after this many consecutive
         accepted estimates agreeing within ``agree_m`` / ``agree_deg`` (default 2); an

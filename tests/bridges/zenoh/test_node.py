@@ -99,10 +99,19 @@ def test_two_sim_nodes_goal_api_sharing_and_clean_stop(
             return bool(pa and pb and pa["alive"] and pb["alive"] and pa["nodes"] and pb["nodes"])
 
         def state() -> Any:
-            st = listener.get("topo_nav/alpha/status")
-            return st and {k: st[k] for k in ("sim_time", "pose", "collided", "goal", "nodes")}
+            out = {}
+            for name in ("alpha", "bravo"):
+                st = listener.get(f"topo_nav/{name}/status")
+                keep = ("sim_time", "pose", "collided", "goal", "nodes")
+                out[name] = st and {
+                    **{k: st[k] for k in keep},
+                    "peers": st["sharing"]["peers"],
+                }
+            return out
 
-        wait_until(peers_see_each_other, 90, "both nodes to see each other's maps", diagnose=state)
+        # 10-18 s at load 11 on a warm numba cache; a start-up that compiles kernels (a
+        # cold cache: a fresh clone, a changed kernel) took over 90 s at that load
+        wait_until(peers_see_each_other, 240, "both nodes to see each other's maps", diagnose=state)
         # bad requests are answered with a reason, and the node keeps serving
         for payload, why in ((b"{not json", "JSON"), (b'{"x": 1.0}', "missing"),
                              (b'{"x": 1, "y": 0, "frame": "odom"}', "unknown frame"),

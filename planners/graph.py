@@ -35,6 +35,7 @@ from topo_nav.maps import TopoMap
 from topo_nav.maps import state as S
 from topo_nav.planners.graph_rules import (
     GraphStructure,
+    KnownLinks,
     clearance_of,
     csr_from_pairs,
     graph_structure,
@@ -340,16 +341,30 @@ RULE_EDGES = int(S.TRA)  # the map topologies the rules read (``slot_structure``
 
 
 def slot_structure(
-    m: TopoMap, slots: NDArray[np.int64], params: PlannerParams, body: Embodiment
+    m: TopoMap,
+    slots: NDArray[np.int64],
+    params: PlannerParams,
+    body: Embodiment,
+    *,
+    focus: NDArray[np.bool_] | None = None,
+    known_links: KnownLinks | None = None,
 ) -> GraphStructure:
     """``graph_rules.graph_structure`` of the live nodes at ``slots`` (K,), with the
-    map's ``tra`` edges among them."""
+    map's ``tra`` edges among them (``focus``, ``known_links``: as there, over the K)."""
     st = m.state
     local = np.full(int(st.ctr[S.C_SLOTS]) + 1, -1, np.int64)
     local[slots] = np.arange(len(slots))
     tra = edge_pairs(st, slots, local, RULE_EDGES)
     return graph_structure(
-        st.pos[slots], st.nor[slots], st.flags[slots], tra, params, body, m.cell_size
+        st.pos[slots],
+        st.nor[slots],
+        st.flags[slots],
+        tra,
+        params,
+        body,
+        m.cell_size,
+        focus=focus,
+        known_links=known_links,
     )
 
 

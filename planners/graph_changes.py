@@ -158,6 +158,66 @@ def near_points(
     return out[:c], out_d[:c]
 
 
+@nb.njit(cache=True)
+def segments_near(
+    a: NDArray[np.float64], b: NDArray[np.float64], pts: NDArray[np.float64], r: float
+) -> NDArray[np.bool_]:
+    """(C,) whether the xy segment a[i] → b[i] ((C, 2+) m each) passes within ``r`` (m,
+    inclusive) of one of the points ``pts`` (M, 2): the points hashed into cells of edge
+    h = max(r, longest segment), each segment looks at the (at most 4 × 4) cells its
+    bounding box grown by r covers."""
+    c_n = a.shape[0]
+    out = np.zeros(c_n, np.bool_)
+    m = pts.shape[0]
+    if m == 0 or c_n == 0:
+        return out
+    h = max(r, 1e-9)
+    for e in range(c_n):
+        h = max(h, abs(b[e, 0] - a[e, 0]), abs(b[e, 1] - a[e, 1]))
+    t = 16
+    while t < 2 * m:
+        t *= 2
+    mask = t - 1
+    key_x = np.empty(t, np.int64)
+    key_y = np.empty(t, np.int64)
+    head = np.full(t, -1, np.int64)
+    nxt = np.full(m, -1, np.int64)
+    for p in range(m):
+        kx, ky = math.floor(pts[p, 0] / h), math.floor(pts[p, 1] / h)
+        i = _mix(kx, ky) & mask
+        while head[i] >= 0 and (key_x[i] != kx or key_y[i] != ky):
+            i = (i + 1) & mask
+        key_x[i], key_y[i] = kx, ky
+        nxt[p] = head[i]
+        head[i] = p
+    r2 = r * r
+    for e in range(c_n):
+        ax, ay, bx, by = a[e, 0], a[e, 1], b[e, 0], b[e, 1]
+        abx, aby = bx - ax, by - ay
+        ab2 = abx * abx + aby * aby
+        x0, x1 = math.floor((min(ax, bx) - r) / h), math.floor((max(ax, bx) + r) / h)
+        y0, y1 = math.floor((min(ay, by) - r) / h), math.floor((max(ay, by) + r) / h)
+        for cx in range(x0, x1 + 1):
+            if out[e]:
+                break
+            for cy in range(y0, y1 + 1):
+                if out[e]:
+                    break
+                i = _mix(cx, cy) & mask
+                while head[i] >= 0 and (key_x[i] != cx or key_y[i] != cy):
+                    i = (i + 1) & mask
+                p = head[i]
+                while p >= 0:
+                    qx, qy = pts[p, 0] - ax, pts[p, 1] - ay
+                    f = 0.0 if ab2 <= 0.0 else min(1.0, max(0.0, (qx * abx + qy * aby) / ab2))
+                    dx, dy = qx - f * abx, qy - f * aby
+                    if dx * dx + dy * dy <= r2:
+                        out[e] = True
+                        break
+                    p = nxt[p]
+    return out
+
+
 class Snapshot:
     """Per-slot copy of the map inputs at the last update, and the rules' verdict
     (``obstacle``: an obstacle node; ``keep``: a graph node; ``candidate``, ``drop``,

@@ -59,14 +59,16 @@ from topo_nav.planners.graph_changes import (
     changed_slots,
     edge_reach,
     near_points,
+    segments_near,
     with_neighbours,
 )
 from topo_nav.planners.graph_components import patch_components
-from topo_nav.planners.graph_rules import GraphStructure, rule_reach
+from topo_nav.planners.graph_rules import GraphStructure, KnownLinks, rule_reach
 from topo_nav.planners.graph_splice import (
     CHANGED,
     DIRTY,
     gather,
+    has_edges,
     merge_id_order,
     rings,
     splice_csr,
@@ -89,6 +91,8 @@ class IncrementalGraph:
     Attributes:
         counts: ``builds``, ``patches``, ``unchanged`` (revision bumped, no input
             changed), ``relabels`` (patches whose components were labelled from scratch).
+        walks: ``walked`` and ``reused``, the ground-support walks of the patches done
+            and answered by the old graph (nothing they read changed).
         last_window: nodes the last patch re-applied the rules to.
     """
 
@@ -104,6 +108,7 @@ class IncrementalGraph:
         self._rev = 0
         self._s2g = np.zeros(0, np.int64)  # slot -> index in ``graph`` (-1: not in it)
         self.counts = {"builds": 0, "patches": 0, "unchanged": 0, "relabels": 0}
+        self.walks = {"walked": 0, "reused": 0}
         self.last_window = 0
 
     def update(self, m: TopoMap) -> TraversableGraph:
@@ -172,8 +177,15 @@ class IncrementalGraph:
         if self.max_share <= 0.0 or len(window) > self.max_share * max(len(m), 1):
             return self._build(m)
         snap.take(st, changed)
-        s = slot_structure(m, window, self.params, self.body)
+        old_s2g = self._s2g
+        if len(old_s2g) < n_slots:
+            old_s2g = np.concatenate([old_s2g, np.full(n_slots - len(old_s2g), -1, np.int64)])
+        old_s2g[renewed] = -1
         near = dist <= r_d * (1.0 + 1e-9) + 1e-9
+        # only the edges touching D are kept: the rules seek no others, and a ground
+        # walk is re-done only where something it reads can have changed
+        known = _old_links(st, old, snap, old_s2g, window, near, pts, self.walks)
+        s = slot_structure(m, window, self.params, self.body, focus=near, known_links=known)
         dslots = window[near]
         for name in Snapshot.VERDICTS:
             verdict = getattr(snap, name)
@@ -182,9 +194,8 @@ class IncrementalGraph:
         state = np.zeros(n_slots, np.uint8)
         state[dslots] = DIRTY
         state[changed] = CHANGED
-        touch = near[s.pairs[:, 0]] | near[s.pairs[:, 1]]
-        wpairs = np.ascontiguousarray(window[s.pairs[touch]])
-        g = self._splice(m, old, snap, state, renewed, wpairs, window, s.deg)
+        wpairs = np.ascontiguousarray(window[s.pairs])  # every one touches D (``focus``)
+        g = self._splice(m, old, snap, state, old_s2g, wpairs, window, s.deg)
         live = m.live_slots()
         verdicts = GraphStructure(
             deg=np.zeros(0),
@@ -226,7 +237,7 @@ class IncrementalGraph:
         old: TraversableGraph,
         snap: Snapshot,
         state: NDArray[np.uint8],
-        renewed: NDArray[np.int64],
+        old_s2g: NDArray[np.int64],
         wpairs: NDArray[np.int64],
         window: NDArray[np.int64],
         window_deg: NDArray[np.float64],
@@ -235,10 +246,6 @@ class IncrementalGraph:
         n_slots = len(state)
         slots, new_s2g, pos, ids, flagged, obstacles = gather(st, snap.keep, snap.obstacle, n_slots)
         n = len(slots)
-        old_s2g = self._s2g
-        if len(old_s2g) < n_slots:
-            old_s2g = np.concatenate([old_s2g, np.full(n_slots - len(old_s2g), -1, np.int64)])
-        old_s2g[renewed] = -1
         indptr, indices, weights, old_of, surv, fresh = splice_csr(
             old.indptr,
             old.indices,
@@ -291,3 +298,49 @@ class IncrementalGraph:
             fingerprint=map_fingerprint(m),
             _id_order=order,
         )
+
+
+def _old_links(
+    st: S.MapState,
+    old: TraversableGraph,
+    snap: Snapshot,
+    old_s2g: NDArray[np.int64],
+    window: NDArray[np.int64],
+    near: NDArray[np.bool_],
+    pts: NDArray[np.float64],
+    counts: dict[str, int],
+) -> KnownLinks:
+    """The ground-support walks of a patch that the old graph already answers.
+
+    A walk reads the ground and obstacle nodes within r = max(support radius,
+    clearance) of its segment: their positions, normals, UNKNOWN flags and verdicts
+    (candidate, obstacle, drop, at_edge; ``graph_rules.structure_support``). Those
+    differ from the last update only at the changed nodes (old and new positions
+    ``pts`` (M, 2)) and at the dirty nodes (``near`` over ``window``) whose verdicts
+    the window changed (``snap`` still holds the old ones). A pair of old graph nodes
+    whose segment passes farther than r from all of them has the verdict it had, which
+    the old graph holds: an edge there, as the pair is unjoined now and was then (its
+    ``tra`` edge, proximity link and grazing read only its ends and the obstacles
+    within the clearance). Pairs are of indices into ``window`` (slots); ``counts``
+    gets the pairs walked (``walked``) and answered from the old graph (``reused``)."""
+
+    def known(
+        cand: NDArray[np.int64], s: GraphStructure
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        assert s.support is not None
+        sw = window[near]
+        moved = np.zeros(int(near.sum()), bool)
+        for name in ("candidate", "obstacle", "drop", "at_edge"):
+            moved |= getattr(s, name)[near] != getattr(snap, name)[sw]
+        at = np.ascontiguousarray(np.vstack([pts, st.pos[sw[moved], :2]]))
+        r = max(s.support.radius, s.support.clearance)
+        a, b = window[cand[:, 0]], window[cand[:, 1]]
+        ga, gb = old_s2g[a], old_s2g[b]
+        walk = segments_near(st.pos[a], st.pos[b], at, r * (1.0 + 1e-9) + 1e-9)
+        walk |= (ga < 0) | (gb < 0)
+        n_walk = int(walk.sum())
+        counts["walked"] += n_walk
+        counts["reused"] += len(walk) - n_walk
+        return walk, has_edges(old.indptr, old.indices, ga, gb)
+
+    return known

@@ -14,6 +14,7 @@ then follows it (``tests/planners/test_graph_patch.py`` compares it with a rebui
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -121,6 +122,14 @@ def rule_reach(params: PlannerParams, body: Embodiment, cell_size: float) -> Rul
 #: a face marks a drop unless candidates lie on both sides of it within this many cells
 DROP_FACE_CELLS = 2.0
 
+#: what a caller already knows of the ground-support walks: given candidate pairs
+#: (C, 2) int64 (node indices u < v) and the node verdicts (a ``GraphStructure`` whose
+#: ``pairs`` are the edges so far and ``support`` the walk's ground), (walk (C,): the
+#: pairs that must be walked, verdict (C,): the answer of each pair that is not walked)
+KnownLinks = Callable[
+    [NDArray[np.int64], "GraphStructure"], tuple[NDArray[np.bool_], NDArray[np.bool_]]
+]
+
 
 @dataclass(frozen=True)
 class GraphStructure:
@@ -158,11 +167,20 @@ def graph_structure(
     params: PlannerParams,
     body: Embodiment,
     cell_size: float,
+    *,
+    focus: NDArray[np.bool_] | None = None,
+    known_links: KnownLinks | None = None,
 ) -> GraphStructure:
     """Apply the rules to n nodes: ``pos`` (n, 3) m, ``nor`` (n, 3) unit normals,
     ``flags`` (n,) map flag bits, ``tra`` (T, 2) int64 the map's ``tra`` edges u < v
     among them; ``cell_size`` (m) scales ``link_radius_cells``, the drop radii and the
-    ground-support radii."""
+    ground-support radii.
+
+    A caller that needs only some of the edges (a graph patch: those touching its dirty
+    nodes) passes ``focus`` (n,): then ``pairs`` holds exactly the edges with an end in
+    ``focus`` (the others are not sought); ``known_links`` answers the ground-support
+    walks it already knows (``KnownLinks``), the others are walked. The node verdicts
+    do not depend on either."""
     nz = np.clip(nor[:, 2], -1.0, 1.0)
     deg = np.degrees(np.arccos(nz))
     candidate = ((flags & S.TRAVERSABLE) != 0) & (deg <= params.max_slope_deg)
@@ -176,12 +194,17 @@ def graph_structure(
         at_edge = drop_blocked(pos, nor, candidate, drop, edge, body)
     keep = candidate & ~blocked & ~at_edge
     pairs = tra[keep[tra[:, 0]] & keep[tra[:, 1]]] if len(tra) else np.zeros((0, 2), np.int64)
+    if focus is not None:
+        pairs = pairs[focus[pairs[:, 0]] | focus[pairs[:, 1]]]
     kept = np.flatnonzero(keep)
     local = np.full(len(pos), -1, np.int64)
     local[kept] = np.arange(len(kept))
+    near = None if focus is None else focus[kept]
     link = max(params.link_radius_cells, 0.0) * cell_size
     if link > 0.0 and len(kept) > 1:
-        links = proximity_links(pos[kept], nor[kept], local[pairs], link, body.max_step_height)
+        links = proximity_links(
+            pos[kept], nor[kept], local[pairs], link, body.max_step_height, focus=near
+        )
         pairs = np.vstack([pairs, kept[links]])
     graze = grazing_pairs(pos, pairs, pos[obstacle], clearance, body)
     pairs = pairs[~graze]
@@ -192,7 +215,17 @@ def graph_structure(
             pos, nor, flags, candidate, obstacle, drop, at_edge, params, body, cell_size
         )
         # the walk keeps these clear of obstacles at their own level: no grazing test
-        links = ground_support_links(pos[kept], nor[kept], local[pairs], ground, support)
+        known = None
+        if known_links is not None:
+            kl = known_links
+            verdicts = GraphStructure(deg, candidate, obstacle, drop, at_edge, keep, pairs, support)
+
+            def known(cand: NDArray[np.int64]) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+                return kl(kept[cand], verdicts)
+
+        links = ground_support_links(
+            pos[kept], nor[kept], local[pairs], ground, support, focus=near, known=known
+        )
         pairs = np.vstack([pairs, kept[links]])
     return GraphStructure(
         deg=deg,
@@ -392,6 +425,8 @@ def proximity_links(
     pairs: NDArray[np.int64],
     radius: float,
     max_step: float,
+    *,
+    focus: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int64]:
     """(L, 2) extra edges u < v between graph nodes within ``radius`` (xy) that the map
     does not join, where the step |n̄·(p_v − p_u)| (n̄ the mean unit normal, the same
@@ -401,9 +436,9 @@ def proximity_links(
     Why: ATC-DT joins two nodes only when one input has both within V_thv, and ages the
     edge out when later inputs (sparse, far from the sensor) do not; the learned ``tra``
     topology then has holes where the floor is known and flat. The caller still drops
-    links that graze an obstacle.
+    links that graze an obstacle. With ``focus`` (N,) only the links with an end there.
     """
-    cand = unjoined_pairs(pos, pairs, radius)
+    cand = unjoined_pairs(pos, pairs, radius, focus)
     if len(cand) == 0:
         return cand
     nbar = normals[cand[:, 0]] + normals[cand[:, 1]]
@@ -416,13 +451,28 @@ def proximity_links(
 
 
 def unjoined_pairs(
-    pos: NDArray[np.float64], pairs: NDArray[np.int64], radius: float
+    pos: NDArray[np.float64],
+    pairs: NDArray[np.int64],
+    radius: float,
+    focus: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int64]:
     """(C, 2) int64 pairs u < v of the nodes ``pos`` (N, 3) within ``radius`` (xy) that
-    ``pairs`` (E, 2, u < v) does not hold yet."""
+    ``pairs`` (E, 2, u < v) does not hold yet; with ``focus`` (N,) only the pairs with an
+    end there (sought from those nodes only: a patch's few dirty nodes in its window)."""
     from scipy.spatial import cKDTree
 
-    cand = cKDTree(pos[:, :2]).query_pairs(radius, output_type="ndarray").astype(np.int64)
+    tree = cKDTree(pos[:, :2])
+    if focus is None:
+        cand = tree.query_pairs(radius, output_type="ndarray").astype(np.int64)
+    else:
+        at = np.flatnonzero(focus)
+        if len(at) == 0:
+            return np.zeros((0, 2), np.int64)
+        near = cKDTree(pos[at, :2]).sparse_distance_matrix(tree, radius, output_type="ndarray")
+        i, j = at[near["i"]], near["j"].astype(np.int64)
+        # a pair of two focus nodes is found from both ends: keep it once
+        one = (i != j) & (~focus[j] | (i < j))
+        cand = np.stack([i[one], j[one]], axis=1)
     if len(cand) == 0:
         return np.zeros((0, 2), np.int64)
     cand = np.sort(cand, axis=1)
@@ -439,6 +489,9 @@ def ground_support_links(
     pairs: NDArray[np.int64],
     radius: float,
     support: GroundSupport,
+    *,
+    focus: NDArray[np.bool_] | None = None,
+    known: KnownLinks | None = None,
 ) -> NDArray[np.int64]:
     """(L, 2) extra edges u < v between graph nodes within ``radius`` (xy) not joined
     yet whose straight segment the ground supports (``GroundSupport.supported``: the
@@ -453,10 +506,13 @@ def ground_support_links(
     plan on (1.6 ``pos`` edges a node on a real street recording), and node paths over
     them zig-zag; the ground between two nodes, not the learner's edge list, is what
     says the robot can go from one to the other.
+
+    With ``focus`` (N,) only the links with an end there; ``known`` answers the pairs
+    whose walk the caller already knows (``KnownLinks``), only the others are walked.
     """
     if radius <= 0.0 or len(pos) < 2:
         return np.zeros((0, 2), np.int64)
-    cand = unjoined_pairs(pos, pairs, radius)
+    cand = unjoined_pairs(pos, pairs, radius, focus)
     if len(cand) == 0:
         return cand
     # a pair farther apart in height than the robot can climb over its length cannot be
@@ -467,4 +523,9 @@ def ground_support_links(
     from_u = np.abs(np.einsum("ij,ij->i", normals[cand[:, 0]], d))
     from_v = np.abs(np.einsum("ij,ij->i", normals[cand[:, 1]], d))
     cand = cand[(from_u <= tol) & (from_v <= tol)]
-    return cand[support.supported_pairs(pos, cand)]
+    if known is None:
+        return cand[support.supported_pairs(pos, cand)]
+    walk, ok = known(cand)
+    ok = ok.copy()
+    ok[walk] = support.supported_pairs(pos, cand[walk])
+    return cand[ok]

@@ -251,3 +251,28 @@ def rings(
                     c += 1
         front = nxt[:c]
     return out
+
+
+@nb.njit(cache=True)
+def has_edges(
+    indptr: NDArray[np.int64],
+    indices: NDArray[np.int32],
+    u: NDArray[np.int64],
+    v: NDArray[np.int64],
+) -> NDArray[np.bool_]:
+    """(E,) whether the CSR (rows sorted) holds the edge u[i] → v[i] (False where an end
+    is -1)."""
+    out = np.zeros(len(u), np.bool_)
+    for e in range(len(u)):
+        a, b = u[e], v[e]
+        if a < 0 or b < 0:
+            continue
+        lo, hi = indptr[a], indptr[a + 1]
+        while lo < hi:  # binary search of row a
+            mid = (lo + hi) // 2
+            if indices[mid] < b:
+                lo = mid + 1
+            else:
+                hi = mid
+        out[e] = lo < indptr[a + 1] and indices[lo] == b
+    return out

@@ -1,6 +1,7 @@
 """The compiled kernels of the planning graph and its patch against plain references on
 seeded random inputs: ``NodeIndex`` (vs brute force and scipy's ``cKDTree``),
-``near_points``, ``component_labels`` (vs scipy) and ``csr_from_pairs``."""
+``near_points``, ``segments_near``, ``component_labels`` (vs scipy), ``csr_from_pairs``,
+``has_edges`` and the counting sort of ``support.Buckets``."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from scipy.spatial import cKDTree
 from topo_nav.maps import TopoMap
 from topo_nav.maps import state as S
 from topo_nav.planners.graph import component_labels
-from topo_nav.planners.graph_changes import near_points
+from topo_nav.planners.graph_changes import near_points, segments_near
 from topo_nav.planners.graph_rules import csr_from_pairs
+from topo_nav.planners.graph_splice import has_edges
 from topo_nav.planners.node_index import NodeIndex
 
 
@@ -127,3 +129,36 @@ def test_csr_from_pairs_lists_both_directions_sorted() -> None:
         order = np.lexsort((v, u))
         assert indices.tolist() == v[order].tolist()
         assert indptr.tolist() == [0, *np.cumsum(np.bincount(u, minlength=n)).tolist()]
+
+
+def test_segments_near_finds_every_segment_within_the_radius_of_a_point() -> None:
+    # plain numpy: the exact distance of every point to every segment (t clamped)
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        n, m = int(rng.integers(1, 120)), int(rng.integers(1, 30))
+        a = rng.uniform(-4.0, 4.0, (n, 3))
+        b = a + rng.uniform(-2.0, 2.0, (n, 3)) * (trial % 4 != 0)  # some zero-length
+        pts = rng.uniform(-5.0, 5.0, (m, 2))
+        r = float(rng.uniform(0.05, 1.5))
+        ab = (b - a)[:, None, :2]
+        q = pts[None, :, :] - a[:, None, :2]
+        ab2 = np.maximum((ab * ab).sum(-1), 1e-300)
+        t = np.clip((q * ab).sum(-1) / ab2, 0.0, 1.0)
+        d = np.hypot(*(q - t[..., None] * ab).transpose(2, 0, 1))
+        want = (d <= r).any(axis=1)
+        got = segments_near(a, b, pts, r)
+        assert np.array_equal(got, want), f"trial {trial}: {np.flatnonzero(got != want)} differ"
+    assert not segments_near(a, b, pts[:0], 1.0).any(), "no points: no segment is near"
+
+
+def test_has_edges_finds_the_csr_entries() -> None:
+    rng = np.random.default_rng(6)
+    n = 60
+    pairs = np.unique(np.sort(rng.integers(0, n, (300, 2)), axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    indptr, indices = csr_from_pairs(n, pairs)
+    u, v = rng.integers(-1, n, 2000), rng.integers(-1, n, 2000)
+    edge = {(int(x), int(y)) for x, y in pairs} | {(int(y), int(x)) for x, y in pairs}
+    want = np.array([(int(x), int(y)) in edge for x, y in zip(u, v, strict=True)])
+    assert np.array_equal(has_edges(indptr, indices, u, v), want), "has_edges differs from a set"
+    assert want.sum() > 50, "the sample holds edges"

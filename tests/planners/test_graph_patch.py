@@ -433,3 +433,45 @@ def test_a_level_beyond_a_face_reaches_the_drop_edge_behind_it() -> None:
     m.remove_node(a)
     g = inc.update(m)
     assert g.n_nodes == 0 and inc.counts["patches"] == 2, inc.counts
+
+
+def test_a_walk_is_redone_where_a_verdict_changed_beside_it_far_from_the_change() -> None:
+    # a 0.3 m platform; a ground-support link P1-P2 passes 0.14 m inside its edge node E.
+    # A floor node F appears 0.4 m outside E: E is now at a drop's edge (an obstacle of
+    # the walk, 0.14 m < clearance from the link), while F lies 0.54 m from the link,
+    # beyond what the walk reads of F itself (0.5 m): only E's changed verdict says
+    # that the old walk of P1-P2 is stale
+    params = PlannerParams(clearance=0.2)
+    m = TopoMap(cell_size=0.5, max_degree=8)
+    for x in np.arange(0.0, 4.01, 0.5):
+        for y in np.arange(0.0, 3.01, 0.5):
+            m.add_node((x, y, 0.3), traversable=True)
+    p1 = m.add_node((1.4, 0.14, 0.3), traversable=True)
+    p2 = m.add_node((2.6, 0.14, 0.3), traversable=True)
+    inc = IncrementalGraph(params, BODY, max_share=1.0)
+    g = inc.update(m)
+    u, v = g.index_of_ids(np.array([p1, p2]))
+    assert g.edge_entries(int(u), int(v)), "the ground supports the link before the drop"
+    m.add_node((2.0, -0.4, 0.0), traversable=True)
+    got = inc.update(m)
+    assert inc.counts["patches"] == 1 and inc.walks["reused"] > 0, f"no reuse: {inc.walks}"
+    u, v = got.index_of_ids(np.array([p1, p2]))
+    assert not got.edge_entries(int(u), int(v)), "the link passes the drop's edge node E"
+    diff = differences(got, build_graph(m, params, BODY))
+    assert not diff, f"patched graph differs from a rebuild in {diff}"
+
+
+def test_walks_far_from_a_deletion_are_answered_by_the_old_graph() -> None:
+    # deleting one node of a lattice re-walks only the links passing near it; the rest
+    # of the window's links are the old graph's, and the graph equals a rebuild
+    params = PlannerParams(clearance=0.2)
+    m = lattice_map(30, spacing=0.5)
+    inc = IncrementalGraph(params, BODY, max_share=1.0)
+    inc.update(m)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        m.remove_node(int(rng.choice(m.ids)))
+        diff = differences(inc.update(m), build_graph(m, params, BODY))
+        assert not diff, f"patched graph differs from a rebuild in {diff}"
+    w = inc.walks
+    assert w["reused"] > w["walked"] > 0, f"walks done and reused: {w}"

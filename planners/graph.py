@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numba as nb
 import numpy as np
@@ -40,7 +41,8 @@ from topo_nav.planners.graph_rules import (
     csr_from_pairs,
     graph_structure,
     sort_segment,
-    structure_support,
+    support_over,
+    support_points,
 )
 from topo_nav.planners.node_index import NodeIndex
 from topo_nav.planners.plan import Embodiment
@@ -406,31 +408,63 @@ def assemble_graph(
     sup = s.support
     if sup is not None:  # the rules built it over every live node
         register_support(graph, lambda: sup)
-    else:
-        register_map_support(graph, m, live, s, params, body)
+    else:  # verdicts indexed by slot, as register_map_support reads them
+
+        def by_slot(v: NDArray[np.bool_]) -> NDArray[np.bool_]:
+            out = np.zeros(len(st.flags), np.bool_)
+            out[live] = v
+            return out
+
+        verdicts = GraphStructure(
+            deg=np.zeros(0),
+            candidate=by_slot(s.candidate),
+            obstacle=by_slot(s.obstacle),
+            drop=by_slot(s.drop),
+            at_edge=by_slot(s.at_edge),
+            keep=np.zeros(0, np.bool_),
+            pairs=np.zeros((0, 2), np.int64),
+        )
+        register_map_support(graph, m, live, verdicts, params, body)
     return graph
+
+
+class SupportVerdicts(Protocol):
+    """The rule verdicts the ground-support walk reads, (S,) per map slot."""
+
+    @property
+    def candidate(self) -> NDArray[np.bool_]: ...
+    @property
+    def obstacle(self) -> NDArray[np.bool_]: ...
+    @property
+    def drop(self) -> NDArray[np.bool_]: ...
+    @property
+    def at_edge(self) -> NDArray[np.bool_]: ...
 
 
 def register_map_support(
     graph: TraversableGraph,
     m: TopoMap,
-    live: NDArray[np.int64],
-    s: GraphStructure,
+    slots: NDArray[np.int64],
+    verdicts: SupportVerdicts,
     params: PlannerParams,
     body: Embodiment,
 ) -> None:
-    """Register the ground ``graph`` supports (the any-angle shortcut's), built when
-    first asked for from the rule verdicts ``s`` of all live slots ``live`` (N,) and
-    the map's nodes now (copied here: the map moves on)."""
+    """Register the ground ``graph`` supports (the any-angle shortcut's), from the rule
+    verdicts of all live slots ``slots`` (N,) (indexed by slot: a patch's snapshot) and
+    the map's nodes now: gathered here (the map moves on), filed when first asked for."""
     st = m.state
-    pos, nor, flags = st.pos[live], st.nor[live], st.flags[live]
-    cell = m.cell_size
-    register_support(
-        graph,
-        lambda: structure_support(
-            pos, nor, flags, s.candidate, s.obstacle, s.drop, s.at_edge, params, body, cell
-        ),
+    points = support_points(
+        st.pos,
+        st.nor,
+        st.flags,
+        verdicts.candidate,
+        verdicts.obstacle,
+        verdicts.drop,
+        verdicts.at_edge,
+        np.ascontiguousarray(slots, dtype=np.int64),
     )
+    cell = m.cell_size
+    register_support(graph, lambda: support_over(points, params, body, cell))
 
 
 def graph_support(m: TopoMap, g: TraversableGraph, params: PlannerParams) -> GroundSupport:

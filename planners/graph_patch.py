@@ -196,17 +196,7 @@ class IncrementalGraph:
         state[changed] = CHANGED
         wpairs = np.ascontiguousarray(window[s.pairs])  # every one touches D (``focus``)
         g = self._splice(m, old, snap, state, old_s2g, wpairs, window, s.deg)
-        live = m.live_slots()
-        verdicts = GraphStructure(
-            deg=np.zeros(0),
-            candidate=snap.candidate[live],
-            obstacle=snap.obstacle[live],
-            drop=snap.drop[live],
-            at_edge=snap.at_edge[live],
-            keep=snap.keep[live],
-            pairs=np.zeros((0, 2), np.int64),
-        )
-        register_map_support(g, m, live, verdicts, self.params, self.body)
+        register_map_support(g, m, m.live_slots(), snap, self.params, self.body)
         self.graph = g
         self.counts["patches"] += 1
         self.last_window = len(window)

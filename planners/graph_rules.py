@@ -256,19 +256,84 @@ def structure_support(
     the UNKNOWN nodes (a surface is there, its slope is not known: taken level), and
     keeps clear of the obstacles (the drop markers among them down to a body height)
     and of the candidates at a drop's edge."""
-    unknown = (flags & S.UNKNOWN) != 0
-    up = np.zeros((int(unknown.sum()), 3))
-    up[:, 2] = 1.0
-    edge = at_edge & candidate
+    rows = np.arange(len(pos), dtype=np.int64)
+    return support_over(
+        support_points(pos, nor, flags, candidate, obstacle, drop, at_edge, rows),
+        params,
+        body,
+        cell_size,
+    )
+
+
+SupportPoints = tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]
+]  # ground (G, 3), its normals (G, 3), obstacles (O, 3), which obstacles are drop markers
+
+
+@nb.njit(cache=True)
+def support_points(
+    pos: NDArray[np.float64],
+    nor: NDArray[np.float64],
+    flags: NDArray[np.uint8],
+    candidate: NDArray[np.bool_],
+    obstacle: NDArray[np.bool_],
+    drop: NDArray[np.bool_],
+    at_edge: NDArray[np.bool_],
+    rows: NDArray[np.int64],
+) -> SupportPoints:
+    """What ``structure_support`` files, of the nodes ``rows`` (K,) of arrays indexed
+    alike (node arrays and verdicts; a map's slots and a patch's snapshot): the ground,
+    candidates then UNKNOWN nodes (normal +z), and the obstacles, obstacle nodes then
+    candidates at a drop's edge, each in the order of ``rows``; one compiled pass (a
+    patch files 10⁵ nodes per plan)."""
+    n_g = n_o = 0
+    for r in rows:
+        n_g += candidate[r] + ((flags[r] & S.UNKNOWN) != 0)
+        n_o += obstacle[r] + (at_edge[r] and candidate[r])
+    gpos = np.empty((n_g, 3))
+    gnor = np.empty((n_g, 3))
+    opos = np.empty((n_o, 3))
+    odrop = np.zeros(n_o, np.bool_)
+    g = o = 0
+    for r in rows:
+        if candidate[r]:
+            for d in range(3):
+                gpos[g, d] = pos[r, d]
+                gnor[g, d] = nor[r, d]
+            g += 1
+        if obstacle[r]:
+            for d in range(3):
+                opos[o, d] = pos[r, d]
+            odrop[o] = drop[r]
+            o += 1
+    for r in rows:
+        if (flags[r] & S.UNKNOWN) != 0:
+            for d in range(3):
+                gpos[g, d] = pos[r, d]
+            gnor[g, 0] = gnor[g, 1] = 0.0
+            gnor[g, 2] = 1.0
+            g += 1
+        if at_edge[r] and candidate[r]:
+            for d in range(3):
+                opos[o, d] = pos[r, d]
+            o += 1
+    return gpos, gnor, opos, odrop
+
+
+def support_over(
+    points: SupportPoints, params: PlannerParams, body: Embodiment, cell_size: float
+) -> GroundSupport:
+    """The ``GroundSupport`` of ``support_points`` with these parameters."""
+    gpos, gnor, opos, odrop = points
     return ground_support(
-        np.ascontiguousarray(np.vstack([pos[candidate], pos[unknown]])),
-        np.vstack([nor[candidate], up]),
-        np.ascontiguousarray(np.vstack([pos[obstacle], pos[edge]])),
+        gpos,
+        gnor,
+        opos,
         radius=params.ground_support_cells * cell_size,
         body=body,
         max_slope=math.radians(params.max_slope_deg),
         clearance=clearance_of(params, body),
-        drop=np.concatenate([drop[obstacle], np.zeros(int(edge.sum()), bool)]),
+        drop=odrop,
     )
 
 

@@ -20,6 +20,7 @@ and for the any-angle shortcut of a node path (``shortcut_path``).
 from __future__ import annotations
 
 import dataclasses
+import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -50,14 +51,43 @@ class Buckets:
         if len(pos) == 0:
             z = np.zeros(2, np.int64)
             return Buckets(pos, np.zeros(0, np.int64), np.zeros(2, np.int64), z, z + 1, cell)
-        ij = np.floor(pos[:, :2] / cell).astype(np.int64)
-        lo = ij.min(axis=0)
-        shape = ij.max(axis=0) - lo + 1
-        c = (ij[:, 0] - lo[0]) * shape[1] + (ij[:, 1] - lo[1])
-        order = np.argsort(c, kind="stable").astype(np.int64)
-        counts = np.bincount(c, minlength=int(shape[0] * shape[1]))
-        starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        return Buckets(pos, order, starts, lo, shape.astype(np.int64), float(cell))
+        order, starts, origin, shape = _bucket_sort(pos, float(cell))
+        return Buckets(pos, order, starts, origin, shape, float(cell))
+
+
+@nb.njit(cache=True)
+def _bucket_sort(
+    pos: NDArray[np.float64], cell: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """(order, starts, origin, shape) of ``Buckets.of`` for N >= 1 points: a counting
+    sort by cell, stable (within a cell the points keep their order)."""
+    n = pos.shape[0]
+    ix = np.empty(n, np.int64)
+    iy = np.empty(n, np.int64)
+    for i in range(n):
+        ix[i] = math.floor(pos[i, 0] / cell)
+        iy[i] = math.floor(pos[i, 1] / cell)
+    lo_x, lo_y, hi_x, hi_y = ix[0], iy[0], ix[0], iy[0]
+    for i in range(1, n):
+        lo_x, hi_x = min(lo_x, ix[i]), max(hi_x, ix[i])
+        lo_y, hi_y = min(lo_y, iy[i]), max(hi_y, iy[i])
+    nx, ny = hi_x - lo_x + 1, hi_y - lo_y + 1
+    starts = np.zeros(nx * ny + 1, np.int64)
+    for i in range(n):
+        ix[i] = (ix[i] - lo_x) * ny + (iy[i] - lo_y)  # the cell, in place
+        starts[ix[i] + 1] += 1
+    for c in range(nx * ny):
+        starts[c + 1] += starts[c]
+    fill = starts[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[ix[i]]] = i
+        fill[ix[i]] += 1
+    origin = np.empty(2, np.int64)
+    origin[0], origin[1] = lo_x, lo_y
+    shape = np.empty(2, np.int64)
+    shape[0], shape[1] = nx, ny
+    return order, starts, origin, shape
 
 
 @nb.njit(cache=True, inline="always")

@@ -15,9 +15,10 @@ from topo_nav.maps import TopoMap
 from topo_nav.maps import state as S
 from topo_nav.planners.graph import component_labels
 from topo_nav.planners.graph_changes import near_points, segments_near
-from topo_nav.planners.graph_rules import csr_from_pairs
+from topo_nav.planners.graph_rules import csr_from_pairs, support_points
 from topo_nav.planners.graph_splice import has_edges
 from topo_nav.planners.node_index import NodeIndex
+from topo_nav.planners.support import Buckets
 
 
 def _points(rng: np.random.Generator, kind: int) -> np.ndarray:
@@ -162,3 +163,42 @@ def test_has_edges_finds_the_csr_entries() -> None:
     want = np.array([(int(x), int(y)) in edge for x, y in zip(u, v, strict=True)])
     assert np.array_equal(has_edges(indptr, indices, u, v), want), "has_edges differs from a set"
     assert want.sum() > 50, "the sample holds edges"
+
+
+def test_buckets_file_points_as_a_stable_argsort_by_cell() -> None:
+    # the plain-numpy reference: cells by floor, a stable argsort, counts by bincount
+    rng = np.random.default_rng(8)
+    for kind in range(4):
+        xy = _points(rng, kind)
+        pos = np.column_stack([xy, rng.uniform(-1.0, 1.0, len(xy))])
+        cell = float(rng.uniform(0.2, 1.5))
+        ij = np.floor(pos[:, :2] / cell).astype(np.int64)
+        lo = ij.min(axis=0)
+        shape = ij.max(axis=0) - lo + 1
+        c = (ij[:, 0] - lo[0]) * shape[1] + (ij[:, 1] - lo[1])
+        starts = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=int(np.prod(shape))))])
+        b = Buckets.of(pos, cell)
+        assert np.array_equal(b.order, np.argsort(c, kind="stable")), f"kind {kind}: order"
+        assert np.array_equal(b.starts, starts), f"kind {kind}: cell starts"
+        assert np.array_equal(b.origin, lo) and np.array_equal(b.shape, shape), f"kind {kind}"
+
+
+def test_support_points_gather_as_boolean_masks_do() -> None:
+    # the plain-numpy reference: masks stacked (candidates then UNKNOWN; obstacles then
+    # candidates at a drop's edge), over a subset of rows given in ascending order
+    rng = np.random.default_rng(9)
+    n = 300
+    pos, nor = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    flags = np.where(rng.random(n) < 0.2, S.UNKNOWN, 0).astype(np.uint8)
+    cand, obst, drop, edge = (rng.random((4, n)) < 0.4).astype(bool)
+    rows = np.flatnonzero(rng.random(n) < 0.7).astype(np.int64)
+    gpos, gnor, opos, odrop = support_points(pos, nor, flags, cand, obst, drop, edge, rows)
+    unk = np.zeros(n, bool)
+    unk[rows] = (flags[rows] & S.UNKNOWN) != 0
+    c, o, e = (np.zeros(n, bool) for _ in range(3))
+    c[rows], o[rows], e[rows] = cand[rows], obst[rows], edge[rows] & cand[rows]
+    up = np.tile([0.0, 0.0, 1.0], (int(unk.sum()), 1))
+    assert np.array_equal(gpos, np.vstack([pos[c], pos[unk]])), "ground positions"
+    assert np.array_equal(gnor, np.vstack([nor[c], up])), "ground normals"
+    assert np.array_equal(opos, np.vstack([pos[o], pos[e]])), "obstacle positions"
+    assert np.array_equal(odrop, np.concatenate([drop[o], np.zeros(int(e.sum()), bool)]))

@@ -24,10 +24,11 @@ def _copy_run(
     hi: int,
     off: int,
 ) -> None:
-    """Old entries lo..hi to new entries lo+off..hi+off: indices renumbered, costs kept."""
-    for e in range(lo, hi):  # two plain loops: a slice assignment goes through a copy
-        weights[e + off] = old_weights[e]
+    """Old entries lo..hi to new entries lo+off..hi+off: indices renumbered, costs kept.
+    One plain loop (a slice assignment goes through a copy; two loops stream the
+    entries twice): at 10⁵ nodes this is most of a patch, bound by memory bandwidth."""
     for e in range(lo, hi):
+        weights[e + off] = old_weights[e]
         indices[e + off] = clean_new[old_indices[e]]
 
 

@@ -16,7 +16,12 @@ deletions) of a map of 10⁴–10⁵; rebuilding the graph runs every rule over 
    needs the nodes within R_w = L + max(node, edge) of D.
 3. **re-applies the rules** (``graph_rules.graph_structure``, the very function the full
    build runs) to the window of live nodes within R_d + R_w of the changes, and keeps
-   its verdict on D: which of them are graph nodes, and every edge touching one.
+   its verdict on D: which of them are graph nodes, and every edge touching one (the
+   only edges it seeks, ``focus``). A ground-support walk is re-done only where
+   something it reads can have changed (``_old_links``): a pair of old graph nodes
+   whose segment passes farther than the walk's read radius (max(support radius,
+   clearance)) from every changed node and every dirty node whose verdict changed
+   keeps the old graph's answer.
 4. **splices** the graph in compiled passes (``graph_splice``): the CSR rows of the
    other nodes are copied (renumbered) with their edges to D replaced; an edge cost
    depends on its ends and their neighbourhoods, so only the rows within two rings of

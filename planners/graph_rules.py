@@ -556,7 +556,7 @@ def ground_support_links(
     support: GroundSupport,
     *,
     focus: NDArray[np.bool_] | None = None,
-    known: KnownLinks | None = None,
+    known: Callable[[NDArray[np.int64]], tuple[NDArray[np.bool_], NDArray[np.bool_]]] | None = None,
 ) -> NDArray[np.int64]:
     """(L, 2) extra edges u < v between graph nodes within ``radius`` (xy) not joined
     yet whose straight segment the ground supports (``GroundSupport.supported``: the
@@ -573,7 +573,8 @@ def ground_support_links(
     says the robot can go from one to the other.
 
     With ``focus`` (N,) only the links with an end there; ``known`` answers the pairs
-    whose walk the caller already knows (``KnownLinks``), only the others are walked.
+    whose walk the caller already knows (as ``KnownLinks`` without the verdicts: given
+    the candidate pairs, which to walk and the answer of the others).
     """
     if radius <= 0.0 or len(pos) < 2:
         return np.zeros((0, 2), np.int64)

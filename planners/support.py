@@ -173,6 +173,36 @@ def _ground_at(
 
 
 @nb.njit(cache=True)
+def _any_ground(
+    x: float, y: float, nodes: Index, nor: NDArray[np.float64], prm: NDArray[np.float64]
+) -> bool:
+    """Whether some node with a usable plane lies within the support radius of (x, y),
+    at any height: without one ``_ground_at`` finds no ground there, whatever the
+    previous height."""
+    pos, order, starts, origin, shape = nodes
+    cell = prm[P_CELL]
+    cx = int(np.floor(x / cell))
+    cy = int(np.floor(y / cell))
+    r2 = prm[P_RADIUS] * prm[P_RADIUS]
+    n = int(np.ceil(prm[P_RADIUS] / cell))
+    for dx in range(-n, n + 1):
+        for dy in range(-n, n + 1):
+            lo, hi = _cell_range(starts, origin, shape, cx + dx, cy + dy)
+            for e in range(lo, hi):
+                q = order[e]
+                ex = x - pos[q, 0]
+                ey = y - pos[q, 1]
+                if ex * ex + ey * ey <= r2 and nor[q, 2] >= 1e-3:
+                    return True
+    return False
+
+
+#: the samples of a walk are first checked for any ground at all every this many, then
+#: in between (a gap fails the walk whatever the heights: found in a few looks)
+GAP_STRIDE = 8
+
+
+@nb.njit(cache=True)
 def _obstacle_near(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -236,6 +266,14 @@ def walk(
     clearance = prm[P_CLEARANCE]
     reach = np.sqrt(clearance * clearance + 0.25 * ds * ds)
     check_obstacles = clearance > 0.0 and obst[1].shape[0] > 0
+    # a sample with no ground under it in xy fails the walk at any height: look for
+    # such a gap first, spread along the segment, before the walk proper (which must
+    # go in order, each sample's ground taken near the previous height)
+    for first in range(GAP_STRIDE):
+        for i in range(1 + first, k, GAP_STRIDE):
+            t = i / k
+            if not _any_ground(a[0] + t * dx, a[1] + t * dy, nodes, nor, prm):
+                return False
     z = a[2]
     for i in range(1, k):
         t = i / k

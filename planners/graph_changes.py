@@ -101,6 +101,47 @@ def _mix(kx: int, ky: int) -> int:
 
 
 @nb.njit(cache=True)
+def _hash_points(
+    pts: NDArray[np.float64], h: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], int]:
+    """The M >= 1 points (M, 2) hashed into square cells of edge ``h`` (open addressing):
+    (key_x, key_y, head, next, mask); the points of cell (kx, ky) are the chain from
+    ``head[_slot(...)]`` along ``next``."""
+    m = pts.shape[0]
+    t = 16
+    while t < 2 * m:
+        t *= 2
+    mask = t - 1
+    key_x = np.empty(t, np.int64)
+    key_y = np.empty(t, np.int64)
+    head = np.full(t, -1, np.int64)
+    nxt = np.full(m, -1, np.int64)
+    for p in range(m):
+        kx, ky = math.floor(pts[p, 0] / h), math.floor(pts[p, 1] / h)
+        i = _slot(kx, ky, key_x, key_y, head, mask)
+        key_x[i], key_y[i] = kx, ky
+        nxt[p] = head[i]
+        head[i] = p
+    return key_x, key_y, head, nxt, mask
+
+
+@nb.njit(cache=True, inline="always")
+def _slot(
+    kx: int,
+    ky: int,
+    key_x: NDArray[np.int64],
+    key_y: NDArray[np.int64],
+    head: NDArray[np.int64],
+    mask: int,
+) -> int:
+    """The table slot of cell (kx, ky): its own, or the empty one where it would go."""
+    i = _mix(kx, ky) & mask
+    while head[i] >= 0 and (key_x[i] != kx or key_y[i] != ky):
+        i = (i + 1) & mask
+    return i
+
+
+@nb.njit(cache=True)
 def near_points(
     st: S.MapState, n_slots: int, pts: NDArray[np.float64], r: float
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -112,25 +153,11 @@ def near_points(
     m = pts.shape[0]
     if m == 0:
         return out[:0], out_d[:0]
-    t = 16
-    while t < 2 * m:
-        t *= 2
-    mask = t - 1
-    key_x = np.empty(t, np.int64)
-    key_y = np.empty(t, np.int64)
-    head = np.full(t, -1, np.int64)
-    nxt = np.full(m, -1, np.int64)
+    key_x, key_y, head, nxt, mask = _hash_points(pts, r)
     lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
     for p in range(m):
         x, y = pts[p, 0], pts[p, 1]
         lo_x, lo_y, hi_x, hi_y = min(lo_x, x), min(lo_y, y), max(hi_x, x), max(hi_y, y)
-        kx, ky = math.floor(x / r), math.floor(y / r)
-        i = _mix(kx, ky) & mask
-        while head[i] >= 0 and (key_x[i] != kx or key_y[i] != ky):
-            i = (i + 1) & mask
-        key_x[i], key_y[i] = kx, ky
-        nxt[p] = head[i]
-        head[i] = p
     r2 = r * r
     c = 0
     for s in range(n_slots):
@@ -143,10 +170,7 @@ def near_points(
         best = np.inf
         for cx in range(kx - 1, kx + 2):
             for cy in range(ky - 1, ky + 2):
-                i = _mix(cx, cy) & mask
-                while head[i] >= 0 and (key_x[i] != cx or key_y[i] != cy):
-                    i = (i + 1) & mask
-                p = head[i]
+                p = head[_slot(cx, cy, key_x, key_y, head, mask)]
                 while p >= 0:
                     dx, dy = pts[p, 0] - x, pts[p, 1] - y
                     best = min(best, dx * dx + dy * dy)
@@ -174,22 +198,7 @@ def segments_near(
     h = max(r, 1e-9)
     for e in range(c_n):
         h = max(h, abs(b[e, 0] - a[e, 0]), abs(b[e, 1] - a[e, 1]))
-    t = 16
-    while t < 2 * m:
-        t *= 2
-    mask = t - 1
-    key_x = np.empty(t, np.int64)
-    key_y = np.empty(t, np.int64)
-    head = np.full(t, -1, np.int64)
-    nxt = np.full(m, -1, np.int64)
-    for p in range(m):
-        kx, ky = math.floor(pts[p, 0] / h), math.floor(pts[p, 1] / h)
-        i = _mix(kx, ky) & mask
-        while head[i] >= 0 and (key_x[i] != kx or key_y[i] != ky):
-            i = (i + 1) & mask
-        key_x[i], key_y[i] = kx, ky
-        nxt[p] = head[i]
-        head[i] = p
+    key_x, key_y, head, nxt, mask = _hash_points(pts, h)
     r2 = r * r
     for e in range(c_n):
         ax, ay, bx, by = a[e, 0], a[e, 1], b[e, 0], b[e, 1]
@@ -203,10 +212,7 @@ def segments_near(
             for cy in range(y0, y1 + 1):
                 if out[e]:
                     break
-                i = _mix(cx, cy) & mask
-                while head[i] >= 0 and (key_x[i] != cx or key_y[i] != cy):
-                    i = (i + 1) & mask
-                p = head[i]
+                p = head[_slot(cx, cy, key_x, key_y, head, mask)]
                 while p >= 0:
                     qx, qy = pts[p, 0] - ax, pts[p, 1] - ay
                     f = 0.0 if ab2 <= 0.0 else min(1.0, max(0.0, (qx * abx + qy * aby) / ab2))

@@ -197,8 +197,8 @@ def _any_ground(
     return False
 
 
-#: the samples of a walk are first checked for any ground at all every this many, then
-#: in between (a gap fails the walk whatever the heights: found in a few looks)
+#: a walk looking for gaps checks its samples for any ground at all every this many,
+#: then in between (a gap fails the walk whatever the heights: found in a few looks)
 GAP_STRIDE = 8
 
 
@@ -255,8 +255,11 @@ def walk(
     nor: NDArray[np.float64],
     obst: Obstacles,
     prm: NDArray[np.float64],
+    gaps: bool = False,
 ) -> bool:
-    """Whether the segment a → b ((3,) m each) is supported (see the module doc)."""
+    """Whether the segment a → b ((3,) m each) is supported (see the module doc). With
+    ``gaps`` it first looks for a sample with no ground at all (the same answer, found
+    sooner when the segment crosses a gap; ~40 % more work when it does not)."""
     dx = b[0] - a[0]
     dy = b[1] - a[1]
     length = np.sqrt(dx * dx + dy * dy)
@@ -266,10 +269,10 @@ def walk(
     clearance = prm[P_CLEARANCE]
     reach = np.sqrt(clearance * clearance + 0.25 * ds * ds)
     check_obstacles = clearance > 0.0 and obst[1].shape[0] > 0
-    # a sample with no ground under it in xy fails the walk at any height: look for
-    # such a gap first, spread along the segment, before the walk proper (which must
-    # go in order, each sample's ground taken near the previous height)
-    for first in range(GAP_STRIDE):
+    # a sample with no ground under it in xy fails the walk at any height: with
+    # ``gaps``, look for such a gap first, spread along the segment, before the walk
+    # proper (which must go in order, each sample's ground taken near the previous one)
+    for first in range(GAP_STRIDE if gaps else 0):
         for i in range(1 + first, k, GAP_STRIDE):
             t = i / k
             if not _any_ground(a[0] + t * dx, a[1] + t * dy, nodes, nor, prm):
@@ -355,7 +358,9 @@ def _pull(
         for j in range(n - 1, i + 1, -1):
             if not same_surface(pts[i], pnor[i], pts[j], pnor[j], prm[P_MAX_STEP]):
                 continue
-            if walk(pts[i], pts[j], nodes, nor, obst, prm):
+            # after the first try from i fails, the others likely cross the same gap:
+            # look for gaps first (the answers are the same)
+            if walk(pts[i], pts[j], nodes, nor, obst, prm, j < n - 1):
                 nxt = j
                 break
         keep[m] = nxt

@@ -20,6 +20,7 @@ and for the any-angle shortcut of a node path (``shortcut_path``).
 from __future__ import annotations
 
 import dataclasses
+import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -50,14 +51,43 @@ class Buckets:
         if len(pos) == 0:
             z = np.zeros(2, np.int64)
             return Buckets(pos, np.zeros(0, np.int64), np.zeros(2, np.int64), z, z + 1, cell)
-        ij = np.floor(pos[:, :2] / cell).astype(np.int64)
-        lo = ij.min(axis=0)
-        shape = ij.max(axis=0) - lo + 1
-        c = (ij[:, 0] - lo[0]) * shape[1] + (ij[:, 1] - lo[1])
-        order = np.argsort(c, kind="stable").astype(np.int64)
-        counts = np.bincount(c, minlength=int(shape[0] * shape[1]))
-        starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        return Buckets(pos, order, starts, lo, shape.astype(np.int64), float(cell))
+        order, starts, origin, shape = _bucket_sort(pos, float(cell))
+        return Buckets(pos, order, starts, origin, shape, float(cell))
+
+
+@nb.njit(cache=True)
+def _bucket_sort(
+    pos: NDArray[np.float64], cell: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """(order, starts, origin, shape) of ``Buckets.of`` for N >= 1 points: a counting
+    sort by cell, stable (within a cell the points keep their order)."""
+    n = pos.shape[0]
+    ix = np.empty(n, np.int64)
+    iy = np.empty(n, np.int64)
+    for i in range(n):
+        ix[i] = math.floor(pos[i, 0] / cell)
+        iy[i] = math.floor(pos[i, 1] / cell)
+    lo_x, lo_y, hi_x, hi_y = ix[0], iy[0], ix[0], iy[0]
+    for i in range(1, n):
+        lo_x, hi_x = min(lo_x, ix[i]), max(hi_x, ix[i])
+        lo_y, hi_y = min(lo_y, iy[i]), max(hi_y, iy[i])
+    nx, ny = hi_x - lo_x + 1, hi_y - lo_y + 1
+    starts = np.zeros(nx * ny + 1, np.int64)
+    for i in range(n):
+        ix[i] = (ix[i] - lo_x) * ny + (iy[i] - lo_y)  # the cell, in place
+        starts[ix[i] + 1] += 1
+    for c in range(nx * ny):
+        starts[c + 1] += starts[c]
+    fill = starts[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[ix[i]]] = i
+        fill[ix[i]] += 1
+    origin = np.empty(2, np.int64)
+    origin[0], origin[1] = lo_x, lo_y
+    shape = np.empty(2, np.int64)
+    shape[0], shape[1] = nx, ny
+    return order, starts, origin, shape
 
 
 @nb.njit(cache=True, inline="always")
@@ -143,6 +173,36 @@ def _ground_at(
 
 
 @nb.njit(cache=True)
+def _any_ground(
+    x: float, y: float, nodes: Index, nor: NDArray[np.float64], prm: NDArray[np.float64]
+) -> bool:
+    """Whether some node with a usable plane lies within the support radius of (x, y),
+    at any height: without one ``_ground_at`` finds no ground there, whatever the
+    previous height."""
+    pos, order, starts, origin, shape = nodes
+    cell = prm[P_CELL]
+    cx = int(np.floor(x / cell))
+    cy = int(np.floor(y / cell))
+    r2 = prm[P_RADIUS] * prm[P_RADIUS]
+    n = int(np.ceil(prm[P_RADIUS] / cell))
+    for dx in range(-n, n + 1):
+        for dy in range(-n, n + 1):
+            lo, hi = _cell_range(starts, origin, shape, cx + dx, cy + dy)
+            for e in range(lo, hi):
+                q = order[e]
+                ex = x - pos[q, 0]
+                ey = y - pos[q, 1]
+                if ex * ex + ey * ey <= r2 and nor[q, 2] >= 1e-3:
+                    return True
+    return False
+
+
+#: a walk looking for gaps checks its samples for any ground at all every this many,
+#: then in between (a gap fails the walk whatever the heights: found in a few looks)
+GAP_STRIDE = 8
+
+
+@nb.njit(cache=True)
 def _obstacle_near(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -195,8 +255,11 @@ def walk(
     nor: NDArray[np.float64],
     obst: Obstacles,
     prm: NDArray[np.float64],
+    gaps: bool = False,
 ) -> bool:
-    """Whether the segment a → b ((3,) m each) is supported (see the module doc)."""
+    """Whether the segment a → b ((3,) m each) is supported (see the module doc). With
+    ``gaps`` it first looks for a sample with no ground at all (the same answer, found
+    sooner when the segment crosses a gap; ~40 % more work when it does not)."""
     dx = b[0] - a[0]
     dy = b[1] - a[1]
     length = np.sqrt(dx * dx + dy * dy)
@@ -206,6 +269,14 @@ def walk(
     clearance = prm[P_CLEARANCE]
     reach = np.sqrt(clearance * clearance + 0.25 * ds * ds)
     check_obstacles = clearance > 0.0 and obst[1].shape[0] > 0
+    # a sample with no ground under it in xy fails the walk at any height: with
+    # ``gaps``, look for such a gap first, spread along the segment, before the walk
+    # proper (which must go in order, each sample's ground taken near the previous one)
+    for first in range(GAP_STRIDE if gaps else 0):
+        for i in range(1 + first, k, GAP_STRIDE):
+            t = i / k
+            if not _any_ground(a[0] + t * dx, a[1] + t * dy, nodes, nor, prm):
+                return False
     z = a[2]
     for i in range(1, k):
         t = i / k
@@ -287,7 +358,9 @@ def _pull(
         for j in range(n - 1, i + 1, -1):
             if not same_surface(pts[i], pnor[i], pts[j], pnor[j], prm[P_MAX_STEP]):
                 continue
-            if walk(pts[i], pts[j], nodes, nor, obst, prm):
+            # after the first try from i fails, the others likely cross the same gap:
+            # look for gaps first (the answers are the same)
+            if walk(pts[i], pts[j], nodes, nor, obst, prm, j < n - 1):
                 nxt = j
                 break
         keep[m] = nxt

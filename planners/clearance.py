@@ -151,14 +151,17 @@ _FACE_NXY = 0.7
 
 def face_extents(m: TopoMap, obstacle_xy: NDArray[np.float64]) -> NDArray[np.float64]:
     """(K, 4) x0, y0, x1, y1: the stretch of face each obstacle node of ``obstacle_xy``
-    (K', 2) on a vertical face stands for, half the map's cell (≈ V_thv / 2) either side
-    of it along the face (square to its normal, in xy).
+    (K', 2) on a vertical face stands for, the map's cell (≈ V_thv) either side of it
+    along the face (square to its normal, in xy).
 
     Why: a learner's node is the mean of the surface points round it, and an input
     closer than V_thv to a node makes no new one, so the end of a wall or the corner of
     a block lies up to V_thv past its last node. Cut off at the nodes, the shortcut the
     smoother takes round a doorway's wall end or a corridor block's corner passed
-    0.1–0.25 m from it (random layouts, doorways and corridors).
+    0.1–0.25 m from it (random layouts, doorways and corridors). Half a cell was not
+    enough: replayed, a corridor block's corner lay 0.28 m past its last node
+    (random-layout-change-0-15) and a partition's end 0.55 m from every node
+    (random-layout-change-0-8); both crawlers hit them.
     """
     if len(obstacle_xy) == 0 or len(m) == 0:
         return np.zeros((0, 4))
@@ -171,8 +174,18 @@ def face_extents(m: TopoMap, obstacle_xy: NDArray[np.float64]) -> NDArray[np.flo
     norm = np.hypot(n[:, 0], n[:, 1])
     face = norm >= _FACE_NXY
     tangent = np.stack([-n[face, 1], n[face, 0]], axis=1) / norm[face, None]
-    half = 0.5 * m.cell_size * tangent
+    half = m.cell_size * tangent
     return np.ascontiguousarray(np.hstack([xy[face] - half, xy[face] + half]))
+
+
+def wall_segments(m: TopoMap, g: TraversableGraph) -> NDArray[np.float64]:
+    """(S, 4) x0, y0, x1, y1: the walls the planner keeps clear of off the graph, the
+    ``pos`` edges between obstacle nodes in the body band and each face node's
+    ``face_extents``, over the whole map (for first and last miles; ``ClearanceGrid``
+    draws the same inside its box)."""
+    return np.ascontiguousarray(
+        np.vstack([ClearanceGrid.obstacle_segments(m, g), face_extents(m, g.obstacle_xy)])
+    )
 
 
 def path_level(g: TraversableGraph, path_xy: NDArray[np.float64] | None) -> NDArray[np.bool_]:
@@ -251,7 +264,7 @@ class ClearanceGrid:
         obstacle = np.zeros((h, w), np.bool_)
         obst_xy = g.obstacle_xy[_inside(g.obstacle_xy, box_lo, box_hi)]
         self._mark(obstacle, obst_xy)
-        seg = np.vstack([self._obstacle_segments(m, g), face_extents(m, obst_xy)])
+        seg = np.vstack([self.obstacle_segments(m, g), face_extents(m, obst_xy)])
         _draw_segments(obstacle, seg[_seg_inside(seg, box_lo, box_hi)], lo[0], lo[1], res)
         # a path's smoothing keeps to its own level: another component's nodes neither
         # support a shortcut nor, when they are a box's top above it, let one cross
@@ -280,7 +293,7 @@ class ClearanceGrid:
         self.allowed = (self.obstacle_distance >= clearance) & (self.support_distance <= support)
 
     @staticmethod
-    def _obstacle_segments(m: TopoMap, g: TraversableGraph) -> NDArray[np.float64]:
+    def obstacle_segments(m: TopoMap, g: TraversableGraph) -> NDArray[np.float64]:
         """(S, 4) ``pos`` edges between two non-traversable nodes in the body band
         (walls, box sides; clearance-blocked floor nodes and ceilings are not obstacles)."""
         st = m.state

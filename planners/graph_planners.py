@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from topo_nav.core.params.planner import PlannerParams
 from topo_nav.maps import TopoMap
+from topo_nav.planners.clearance import wall_segments
 from topo_nav.planners.errors import GoalNotOnMap, PlanningCancelled, StartNotOnMap
 from topo_nav.planners.graph import TraversableGraph, build_graph, graph_support, map_fingerprint
 from topo_nav.planners.graph_patch import IncrementalGraph
@@ -196,6 +197,7 @@ class GraphPlanner:
                 math.tan(math.radians(self.params.max_slope_deg)),
                 self.params.level_tolerance,
             ),
+            walls=lambda: wall_segments(m, g),
         )
         node_mask, edge_mask, exclude = self._masks(
             g, blocked_edges, blocked_nodes, start_nodes.nodes

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -21,6 +23,7 @@ __all__ = [
     "parse_pose",
     "points_clear",
     "segment_clear",
+    "segments_clear",
     "snap_goal",
     "snap_start",
 ]
@@ -121,12 +124,68 @@ def _pick(g: TraversableGraph, req: PoseRequest, idx: NDArray[np.int64]) -> int:
 
 
 def segment_clear(
-    g: TraversableGraph, a: NDArray[np.float64], b: NDArray[np.float64], clearance: float
+    g: TraversableGraph,
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    clearance: float,
+    walls: NDArray[np.float64] | None = None,
 ) -> bool:
-    """True when the xy segment a→b keeps ``clearance`` from every obstacle node. An
-    obstacle already closer than that to the start a (the robot stands there, next to a
-    wall) only has to be kept no nearer than it is."""
-    return points_clear(g.obstacle_xy, a, b, clearance)
+    """True when the xy segment a→b keeps ``clearance`` from every obstacle node and
+    from every wall segment of ``walls`` (S, 4) x0, y0, x1, y1 (``clearance.
+    wall_segments``: the faces the nodes stand for, so a first mile does not graze a
+    wall's end or a block's corner past its last node). An obstacle already closer than
+    that to the start a (the robot stands there, next to a wall) only has to be kept no
+    nearer than it is."""
+    if not points_clear(g.obstacle_xy, a, b, clearance):
+        return False
+    return walls is None or segments_clear(walls, a, b, clearance)
+
+
+def segments_clear(
+    seg: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64], clearance: float
+) -> bool:
+    """``points_clear`` against the xy segments ``seg`` (S, 4) x0, y0, x1, y1: their
+    exact distance to a→b (0 where they cross), each kept no nearer than it is to a."""
+    if len(seg) == 0 or clearance <= 0.0:
+        return True
+    p, q = seg[:, :2], seg[:, 2:]
+    a = np.asarray(a, np.float64)[:2]
+    b = np.asarray(b, np.float64)[:2]
+    d = np.minimum(
+        np.minimum(_point_segment(p, a, b), _point_segment(q, a, b)),
+        np.minimum(_point_segment(a[None], p, q), _point_segment(b[None], p, q)),
+    )
+    d[_crossing(p, q, a, b)] = 0.0
+    need = np.minimum(clearance, _point_segment(a[None], p, q) - 1e-6)
+    return bool(np.all(d >= need))
+
+
+def _point_segment(
+    x: NDArray[np.float64], p: NDArray[np.float64], q: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Distance of the points ``x`` (N, 2) (or one, broadcast) to the segments p→q
+    ((N, 2) or one (2,))."""
+    pq = q - p
+    den = np.maximum(np.sum(pq * pq, axis=-1), 1e-12)
+    t = np.clip(np.sum((x - p) * pq, axis=-1) / den, 0.0, 1.0)
+    foot = p + t[..., None] * pq
+    return np.asarray(np.hypot(*(x - foot).T))
+
+
+def _crossing(
+    p: NDArray[np.float64], q: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """(S,) whether segment p→q properly crosses a→b (strict orientation test)."""
+
+    def orient(u: NDArray[np.float64], v: NDArray[np.float64], w: NDArray[np.float64]) -> Any:
+        return np.sign(
+            (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
+            - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+        )
+
+    return np.asarray(
+        (orient(p, q, a) * orient(p, q, b) < 0) & (orient(a, b, p) * orient(a, b, q) < 0)
+    )
 
 
 def points_clear(
@@ -171,6 +230,7 @@ def _first_mile_candidates(
     tries: int = 24,
     skip_component: int | None = None,
     climb: tuple[float, float, float] | None = None,
+    walls: Callable[[], NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Graph nodes with an edge within ``first_mile`` of the start whose straight segment
     from it is clear: up to ``per_component`` of every component (the nearest clear ones,
@@ -178,7 +238,9 @@ def _first_mile_candidates(
     by a nearer one; none of ``skip_component``. With a start height and ``climb``
     (max step m, tan max slope, level tolerance m), only nodes the robot could climb to
     over the distance and on its level (a first mile crosses unseen ground, never a
-    platform's edge). Nearest first."""
+    platform's edge). With ``walls`` (made on first need: ``clearance.wall_segments``)
+    the segment also keeps the clearance from the faces the obstacle nodes stand for.
+    Nearest first."""
     tree = g.tree()
     idx = np.asarray(tree.query_ball_point(req.xy, first_mile), np.int64)  # type: ignore[attr-defined]
     idx = idx[g.indptr[idx + 1] > g.indptr[idx]]
@@ -193,13 +255,14 @@ def _first_mile_candidates(
     order = np.lexsort((d, g.component[idx]))
     picked: list[int] = []
     seen: dict[int, list[int]] = {}  # component -> [tried, kept]
+    wall_seg = None if walls is None else walls()
     for k in order.tolist():
         c = int(g.component[idx[k]])
         tried, kept = seen.setdefault(c, [0, 0])
         if kept >= per_component or tried >= tries:
             continue
         seen[c][0] += 1
-        if segment_clear(g, req.xy, g.pos[idx[k], :2], clearance):
+        if segment_clear(g, req.xy, g.pos[idx[k], :2], clearance, wall_seg):
             seen[c][1] += 1
             picked.append(k)
     sel = np.array(sorted(picked, key=lambda k: d[k]), np.int64)
@@ -227,6 +290,7 @@ def snap_start(
     clearance: float = 0.0,
     nearest: tuple[float, int] | None = None,
     climb: tuple[float, float, float] | None = None,
+    walls: Callable[[], NDArray[np.float64]] | None = None,
 ) -> StartNodes:
     """The start node: the nearest graph node within ``radius``, preferring nodes with at
     least one edge (a lone node next to the start is usually a box top). With none
@@ -238,7 +302,8 @@ def snap_start(
     first miles stay on the robot's level (``climb``: max step m, tan max slope, level
     tolerance m).
     ``nearest`` is the (distance, index) of the nearest graph node when the caller
-    already has it.
+    already has it; ``walls`` makes the wall segments first miles keep clear of too
+    (called once, only when a first mile is looked for).
     """
     if g.n_nodes == 0:
         raise StartNotOnMap("the map has no traversable nodes yet")
@@ -254,14 +319,20 @@ def snap_start(
         if req.z is None or first_mile <= radius:
             return one
         far, d = _first_mile_candidates(
-            g, req, first_mile, clearance, skip_component=int(g.component[node]), climb=climb
+            g,
+            req,
+            first_mile,
+            clearance,
+            skip_component=int(g.component[node]),
+            climb=climb,
+            walls=walls,
         )
         if len(far) == 0:
             return one
         miles = np.concatenate([[False], np.ones(len(far), bool)])
         return StartNodes(np.concatenate([[node], far]), np.concatenate([[0.0], d]), False, miles)
     if first_mile > radius:
-        far, d = _first_mile_candidates(g, req, first_mile, clearance, climb=climb)
+        far, d = _first_mile_candidates(g, req, first_mile, clearance, climb=climb, walls=walls)
         if len(far):
             return StartNodes(far, d, True)
     where = f"start ({req.xy[0]:.2f}, {req.xy[1]:.2f})"

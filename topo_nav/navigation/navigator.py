@@ -408,10 +408,12 @@ class Navigator:
         graph_of = getattr(self.planner, "graph", None)
         if graph_of is None or gap > self.params.last_mile or self._handle is None:
             return False
+        from topo_nav.planners.clearance import wall_segments
         from topo_nav.planners.snapping import segment_clear
 
-        g = graph_of(self.mapper.map_)
-        return segment_clear(g, end, self._handle.goal[:2], self.clearance)
+        m = self.mapper.map_
+        g = graph_of(m)
+        return segment_clear(g, end, self._handle.goal[:2], self.clearance, wall_segments(m, g))
 
     def _remaining_ids(self) -> NDArray[np.int64]:
         assert self.plan is not None

@@ -309,3 +309,39 @@ def test_a_robot_beside_a_blocked_point_leaves_by_a_first_mile_away_from_it() ->
     d = np.hypot(*(plan.poses[1:, :2] - point[0, :2]).T)
     assert d.min() >= 0.15 - 1e-9, "it never gets nearer to the point than it was"
     assert p.plan(m, (1.95, 1.0), (0.0, 1.0)).node_ids[0] == 2 * 9 + 4, "unblocked: its node"
+
+
+def test_a_first_mile_keeps_clear_of_a_walls_end_past_its_last_node() -> None:
+    # replayed random-layout-change-0-15: a block's face nodes (normals facing the
+    # robot) end 0.28 m short of its corner; the straight first mile to the floor
+    # beyond passed 0.46 m from the last node (clear of every node) but 0.19 m from
+    # the corner, and the crawler hit it. A face node stands for up to a cell of face
+    # past it: the first mile must keep the clearance from that stretch too.
+    m = TopoMap(cell_size=0.5)
+    floor = {}
+    for i in range(5):
+        for j in range(13):
+            floor[i, j] = m.add_node((3.0 + 0.25 * i, -1.5 + 0.25 * j, 0.0), traversable=True)
+    for (i, j), a in floor.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in floor:
+                m.add_edge(a, floor[i + di, j + dj], ("pos", "tra"))
+    p = _astar()
+    c = p.clearance
+    last = c + 0.02  # the face's lowest node: just clear of the line y = 0
+    wall = [m.add_node((2.0, last + 0.5 * k, 0.5), normal=(-1.0, 0.0, 0.0)) for k in range(4)]
+    for u, v in itertools.pairwise(wall):
+        m.add_edge(u, v, ("pos",))
+    plan = p.plan(m, (0.0, 0.0), (4.0, 0.0))
+    first = plan.positions[0, :2]  # the node the first mile joins
+    np.testing.assert_allclose(plan.poses[0, :2], [0.0, 0.0], err_msg="no first mile driven")
+    # distance of the first mile (0,0)→first to the face stretch a cell below its last node
+    lo, hi = np.array([2.0, last - 0.5]), np.array([2.0, last])
+    ts = np.linspace(0.0, 1.0, 201)
+    mile = ts[:, None] * first
+    face = lo + ts[:, None] * (hi - lo)
+    gap = float(np.min(np.hypot(*(mile[:, None, :] - face[None, :, :]).T)))
+    assert gap >= c - 0.01, (
+        f"the first mile to {first} passes {gap:.2f} m from the wall's stretch past its "
+        f"last node (clearance {c:.2f} m)"
+    )

@@ -192,10 +192,12 @@ def test_smoothing_is_reproducible(ompl_planner: tuple[OmplPlanner, AStarPlanner
 
 def test_the_wall_end_past_its_last_node_is_kept_clear() -> None:
     # a wall along y = 0 sampled by face nodes (normal +y) every 0.5 m from x = 0 to 2;
-    # its end really lies at x = 2.25 (an input within V_thv of a node makes no new
-    # one). The point (2.25, 0.33) is 0.33 m from that end but 0.415 m from the last
-    # node: with a 0.4 m clearance the node-only grid allowed it (the doorway corner
-    # the smoother cut); the face extent (half a cell along the face) blocks it.
+    # its end may lie up to a cell (V_thv) past the last node (an input within V_thv of
+    # a node makes no new one; replayed: 0.28 m on random-layout-change-0-15, 0.55 m on
+    # 0-8). The point (2.25, 0.33) is 0.415 m from the last node: with a 0.4 m
+    # clearance the node-only grid allowed it (the doorway corner the smoother cut);
+    # (2.5, 0.35) is 0.35 m from a wall ending at x = 2.5, allowed by a half-cell
+    # extent (0.43 m from x = 2.25). The face extent (a cell along the face) blocks both.
     from topo_nav.planners.clearance import ClearanceGrid
 
     m = TopoMap(cell_size=0.5)
@@ -216,7 +218,8 @@ def test_the_wall_end_past_its_last_node_is_kept_clear() -> None:
     space = grid.space()
     assert not space.is_valid(2.25, 0.33), "0.33 m from the wall's end was allowed"
     assert space.is_valid(1.0, 0.42), "0.42 m off the middle of the face was blocked"
-    assert space.is_valid(2.85, 0.1), "0.6 m past the wall's end was blocked"
+    assert not space.is_valid(2.5, 0.35), "0.35 m from a wall ending a cell past its node"
+    assert space.is_valid(3.0, 0.1), "0.5 m past the face extent's end was blocked"
 
 
 def test_a_shortcut_never_crosses_a_box_top_it_cannot_climb() -> None:

@@ -35,6 +35,20 @@ def _astar() -> GraphPlanner:
     return p
 
 
+def _floor_patch(m: TopoMap, origin: tuple[float, float], nx: int, ny: int) -> None:
+    """An nx × ny lattice of traversable floor nodes 0.25 m apart from ``origin`` (m),
+    joined in ``pos`` and ``tra`` to its 4-neighbours."""
+    ids = {}
+    for i in range(nx):
+        for j in range(ny):
+            xy = (origin[0] + 0.25 * i, origin[1] + 0.25 * j, 0.0)
+            ids[i, j] = m.add_node(xy, traversable=True)
+    for (i, j), a in ids.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in ids:
+                m.add_edge(a, ids[i + di, j + dj], ("pos", "tra"))
+
+
 def test_start_and_goal_snap_to_the_nearest_traversable_node(lattice4: TopoMap) -> None:
     plan = get_planner("astar", STRICT).plan(lattice4, (0.3, -0.2), (2.8, 3.4))
     assert plan.node_ids[0] == 0  # (0, 0)
@@ -210,14 +224,7 @@ def test_a_start_off_the_graph_is_joined_by_a_clear_first_mile() -> None:
     # 5.5 m from island B (y = -5.5) that holds the goal: every one of the 64 nearest
     # nodes is A's, yet B must be reachable; a wall node sits on the line to A
     m = TopoMap(cell_size=0.5)
-    island_a = {}
-    for i in range(8):
-        for j in range(17):
-            island_a[i, j] = m.add_node((3.0 + 0.25 * i, -2.0 + 0.25 * j, 0.0), traversable=True)
-    for (i, j), a in island_a.items():
-        for di, dj in ((1, 0), (0, 1)):
-            if (i + di, j + dj) in island_a:
-                m.add_edge(a, island_a[i + di, j + dj], ("pos", "tra"))
+    _floor_patch(m, (3.0, -2.0), 8, 17)
     b = [m.add_node((x, -5.5, 0.0), traversable=True) for x in (0.0, 0.5, 1.0)]
     for u, v in itertools.pairwise(b):
         m.add_edge(u, v, ("pos", "tra"))
@@ -318,14 +325,7 @@ def test_a_first_mile_keeps_clear_of_a_walls_end_past_its_last_node() -> None:
     # the corner, and the crawler hit it. A face node stands for up to a cell of face
     # past it: the first mile must keep the clearance from that stretch too.
     m = TopoMap(cell_size=0.5)
-    floor = {}
-    for i in range(5):
-        for j in range(13):
-            floor[i, j] = m.add_node((3.0 + 0.25 * i, -1.5 + 0.25 * j, 0.0), traversable=True)
-    for (i, j), a in floor.items():
-        for di, dj in ((1, 0), (0, 1)):
-            if (i + di, j + dj) in floor:
-                m.add_edge(a, floor[i + di, j + dj], ("pos", "tra"))
+    _floor_patch(m, (3.0, -1.5), 5, 13)
     p = _astar()
     c = p.clearance
     last = c + 0.02  # the face's lowest node: just clear of the line y = 0

@@ -256,17 +256,37 @@ def _first_mile_candidates(
     picked: list[int] = []
     seen: dict[int, list[int]] = {}  # component -> [tried, kept]
     wall_seg = None if walls is None else walls()
+    obst = _obstacles_at_level(g, req)
     for k in order.tolist():
         c = int(g.component[idx[k]])
         tried, kept = seen.setdefault(c, [0, 0])
         if kept >= per_component or tried >= tries:
             continue
         seen[c][0] += 1
-        if segment_clear(g, req.xy, g.pos[idx[k], :2], clearance, wall_seg):
+        end = g.pos[idx[k], :2]
+        if points_clear(obst, req.xy, end, clearance) and (
+            wall_seg is None or segments_clear(wall_seg, req.xy, end, clearance)
+        ):
             seen[c][1] += 1
             picked.append(k)
     sel = np.array(sorted(picked, key=lambda k: d[k]), np.int64)
     return idx[sel], d[sel]
+
+
+def _obstacles_at_level(g: TraversableGraph, req: PoseRequest) -> NDArray[np.float64]:
+    """(O', 2) the obstacle nodes a first mile from ``req`` keeps clear of: those in the
+    body band of their nearest graph node (``g.obstacle_xy``) and, with a start height,
+    those in the band of the start's own ground too.
+
+    Why: the side of a crate lower than the sensor has its nearest graph nodes on the
+    crate's flat, traversable top, so it lies below their band and was no obstacle; a
+    robot on the floor beside it took a 5.6 m first mile straight through the crate
+    (random-layout-change-0-12, `visibility`, `free_area` and `free_area_paper`)."""
+    if req.z is None or len(g.obstacle_pos) == 0:
+        return g.obstacle_xy
+    dz = g.obstacle_pos[:, 2] - req.z
+    mine = g.obstacle_pos[(dz >= -g.body.max_step_height) & (dz <= g.body.height), :2]
+    return np.ascontiguousarray(np.unique(np.vstack([g.obstacle_xy, mine]), axis=0))
 
 
 def _nearest_level(

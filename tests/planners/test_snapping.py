@@ -345,3 +345,39 @@ def test_a_first_mile_keeps_clear_of_a_walls_end_past_its_last_node() -> None:
         f"the first mile to {first} passes {gap:.2f} m from the wall's stretch past its "
         f"last node (clearance {c:.2f} m)"
     )
+
+
+def test_a_first_mile_from_the_floor_keeps_clear_of_a_low_crates_sides() -> None:
+    # replayed random-layout-change-0-12: a crate 0.5 m high (below the 0.65 m sensor)
+    # fills a doorway; its flat top is traversable (an island the graph never links to
+    # the floor, its nodes 0.3-0.4 m inside the rim) and its side nodes (normals leaning
+    # 30-60 deg off vertical, blending side and top) have their nearest graph nodes on
+    # that top, so they lie below the top's body band and were no obstacle: the robot on
+    # the floor took a first mile straight through the crate and hit it.
+    m = TopoMap(cell_size=0.5)
+    _floor_patch(m, (0.0, -1.0), 9, 9)  # west floor, x 0-2
+    _floor_patch(m, (4.5, -1.0), 9, 9)  # east floor, x 4.5-6.5
+    top = {}
+    for i in range(2):
+        for j in range(4):
+            top[i, j] = m.add_node((2.85 + 0.3 * i, -0.75 + 0.5 * j, 0.5), traversable=True)
+    for (i, j), a in top.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in top:
+                m.add_edge(a, top[i + di, j + dj], ("pos", "tra"))
+    for x, nx in ((2.5, -0.5), (3.5, 0.5)):  # the crate's west and east sides
+        n = (nx, 0.0, 0.87)
+        side = [m.add_node((x, y, 0.35), normal=n) for y in (-0.75, 0.0, 0.75)]
+        for u, v in itertools.pairwise(side):
+            m.add_edge(u, v, ("pos",))
+    p = _astar()
+    assert p.graph(m).n_nodes == 2 * 81 + 8, "the crate's top is not all graph nodes"
+    start = PoseRequest(np.array([1.5, 0.0]), 0.0, None)
+    plan = p.plan(m, start, (5.5, 0.0), explore=True)
+    pts = np.vstack([[1.5, 0.0], plan.poses[:, :2]])
+    ts = np.linspace(0.0, 1.0, 101)[:, None]
+    drive = np.vstack([a + ts * (b - a) for a, b in itertools.pairwise(pts)])
+    inside = (np.abs(drive[:, 0] - 3.0) < 0.5) & (np.abs(drive[:, 1]) < 1.0)
+    assert not inside.any(), (
+        f"the plan from the floor crosses the crate at {drive[inside][0]} (plan {pts.tolist()})"
+    )

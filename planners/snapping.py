@@ -250,7 +250,13 @@ def _first_mile_candidates(
         return idx, np.zeros(0)
     d = np.hypot(*(g.pos[idx, :2] - req.xy).T)
     if climb is not None and req.z is not None:
-        ok = np.abs(g.pos[idx, 2] - req.z) <= np.minimum(climb[0] + d * climb[1], climb[2])
+        dz = np.abs(g.pos[idx, 2] - req.z)
+        ok = dz <= np.minimum(climb[0] + d * climb[1], climb[2])
+        # a climb ends only on a surface that comes down to the start's level (a ramp),
+        # not on an island above it: a crate lower than the sensor has a flat top 1.5 m
+        # away that the slope allowance reaches (random-layout-change-0-12 drove into it)
+        level = np.unique(g.component[np.abs(g.pos[:, 2] - req.z) <= climb[0]])
+        ok &= (dz <= climb[0]) | np.isin(g.component[idx], level)
         idx, d = idx[ok], d[ok]
     order = np.lexsort((d, g.component[idx]))
     picked: list[int] = []

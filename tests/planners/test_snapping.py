@@ -381,3 +381,20 @@ def test_a_first_mile_from_the_floor_keeps_clear_of_a_low_crates_sides() -> None
     assert not inside.any(), (
         f"the plan from the floor crosses the crate at {drive[inside][0]} (plan {pts.tolist()})"
     )
+
+
+def test_a_first_mile_never_climbs_onto_an_island_above_the_start() -> None:
+    # replayed random-layout-change-0-12 (after the sides were obstacles): the top of a
+    # 0.5 m crate 1.5 m from the robot is within the first mile's slope allowance
+    # (0.05 m + 1.5 m · tan 20° capped at the 0.5 m level tolerance), so a first mile
+    # ended on it and the crawler drove into the crate's side. A climbing first mile
+    # may end only on a component that reaches down to the start's level (a ramp).
+    m = TopoMap(cell_size=0.5)
+    _floor_patch(m, (0.0, -1.0), 5, 9)  # the robot's floor, x 0-1
+    top = [m.add_node((2.5 + 0.5 * i, 0.0, 0.48), traversable=True) for i in range(3)]
+    for u, v in itertools.pairwise(top):
+        m.add_edge(u, v, ("pos", "tra"))
+    p = _astar()
+    start = PoseRequest(np.array([1.0, 0.0]), 0.0, None)
+    to_top = p.plan(m, start, (3.5, 0.0), explore=True)
+    assert to_top.node_ids[-1] not in top, f"a first mile climbed onto the crate: {to_top.node_ids}"

@@ -35,6 +35,20 @@ def _astar() -> GraphPlanner:
     return p
 
 
+def _floor_patch(m: TopoMap, origin: tuple[float, float], nx: int, ny: int) -> None:
+    """An nx × ny lattice of traversable floor nodes 0.25 m apart from ``origin`` (m),
+    joined in ``pos`` and ``tra`` to its 4-neighbours."""
+    ids = {}
+    for i in range(nx):
+        for j in range(ny):
+            xy = (origin[0] + 0.25 * i, origin[1] + 0.25 * j, 0.0)
+            ids[i, j] = m.add_node(xy, traversable=True)
+    for (i, j), a in ids.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in ids:
+                m.add_edge(a, ids[i + di, j + dj], ("pos", "tra"))
+
+
 def test_start_and_goal_snap_to_the_nearest_traversable_node(lattice4: TopoMap) -> None:
     plan = get_planner("astar", STRICT).plan(lattice4, (0.3, -0.2), (2.8, 3.4))
     assert plan.node_ids[0] == 0  # (0, 0)
@@ -210,14 +224,7 @@ def test_a_start_off_the_graph_is_joined_by_a_clear_first_mile() -> None:
     # 5.5 m from island B (y = -5.5) that holds the goal: every one of the 64 nearest
     # nodes is A's, yet B must be reachable; a wall node sits on the line to A
     m = TopoMap(cell_size=0.5)
-    island_a = {}
-    for i in range(8):
-        for j in range(17):
-            island_a[i, j] = m.add_node((3.0 + 0.25 * i, -2.0 + 0.25 * j, 0.0), traversable=True)
-    for (i, j), a in island_a.items():
-        for di, dj in ((1, 0), (0, 1)):
-            if (i + di, j + dj) in island_a:
-                m.add_edge(a, island_a[i + di, j + dj], ("pos", "tra"))
+    _floor_patch(m, (3.0, -2.0), 8, 17)
     b = [m.add_node((x, -5.5, 0.0), traversable=True) for x in (0.0, 0.5, 1.0)]
     for u, v in itertools.pairwise(b):
         m.add_edge(u, v, ("pos", "tra"))
@@ -309,3 +316,85 @@ def test_a_robot_beside_a_blocked_point_leaves_by_a_first_mile_away_from_it() ->
     d = np.hypot(*(plan.poses[1:, :2] - point[0, :2]).T)
     assert d.min() >= 0.15 - 1e-9, "it never gets nearer to the point than it was"
     assert p.plan(m, (1.95, 1.0), (0.0, 1.0)).node_ids[0] == 2 * 9 + 4, "unblocked: its node"
+
+
+def test_a_first_mile_keeps_clear_of_a_walls_end_past_its_last_node() -> None:
+    # replayed random-layout-change-0-15: a block's face nodes (normals facing the
+    # robot) end 0.28 m short of its corner; the straight first mile to the floor
+    # beyond passed 0.46 m from the last node (clear of every node) but 0.19 m from
+    # the corner, and the crawler hit it. A face node stands for up to a cell of face
+    # past it: the first mile must keep the clearance from that stretch too.
+    m = TopoMap(cell_size=0.5)
+    _floor_patch(m, (3.0, -1.5), 5, 13)
+    p = _astar()
+    c = p.clearance
+    last = c + 0.02  # the face's lowest node: just clear of the line y = 0
+    wall = [m.add_node((2.0, last + 0.5 * k, 0.5), normal=(-1.0, 0.0, 0.0)) for k in range(4)]
+    for u, v in itertools.pairwise(wall):
+        m.add_edge(u, v, ("pos",))
+    plan = p.plan(m, (0.0, 0.0), (4.0, 0.0))
+    first = plan.positions[0, :2]  # the node the first mile joins
+    np.testing.assert_allclose(plan.poses[0, :2], [0.0, 0.0], err_msg="no first mile driven")
+    # distance of the first mile (0,0)→first to the face stretch a cell below its last node
+    lo, hi = np.array([2.0, last - 0.5]), np.array([2.0, last])
+    ts = np.linspace(0.0, 1.0, 201)
+    mile = ts[:, None] * first
+    face = lo + ts[:, None] * (hi - lo)
+    gap = float(np.min(np.hypot(*(mile[:, None, :] - face[None, :, :]).T)))
+    assert gap >= c - 0.01, (
+        f"the first mile to {first} passes {gap:.2f} m from the wall's stretch past its "
+        f"last node (clearance {c:.2f} m)"
+    )
+
+
+def test_a_first_mile_from_the_floor_keeps_clear_of_a_low_crates_sides() -> None:
+    # replayed random-layout-change-0-12: a crate 0.5 m high (below the 0.65 m sensor)
+    # fills a doorway; its flat top is traversable (an island the graph never links to
+    # the floor, its nodes 0.3-0.4 m inside the rim) and its side nodes (normals leaning
+    # 30-60 deg off vertical, blending side and top) have their nearest graph nodes on
+    # that top, so they lie below the top's body band and were no obstacle: the robot on
+    # the floor took a first mile straight through the crate and hit it.
+    m = TopoMap(cell_size=0.5)
+    _floor_patch(m, (0.0, -1.0), 9, 9)  # west floor, x 0-2
+    _floor_patch(m, (4.5, -1.0), 9, 9)  # east floor, x 4.5-6.5
+    top = {}
+    for i in range(2):
+        for j in range(4):
+            top[i, j] = m.add_node((2.85 + 0.3 * i, -0.75 + 0.5 * j, 0.5), traversable=True)
+    for (i, j), a in top.items():
+        for di, dj in ((1, 0), (0, 1)):
+            if (i + di, j + dj) in top:
+                m.add_edge(a, top[i + di, j + dj], ("pos", "tra"))
+    for x, nx in ((2.5, -0.5), (3.5, 0.5)):  # the crate's west and east sides
+        n = (nx, 0.0, 0.87)
+        side = [m.add_node((x, y, 0.35), normal=n) for y in (-0.75, 0.0, 0.75)]
+        for u, v in itertools.pairwise(side):
+            m.add_edge(u, v, ("pos",))
+    p = _astar()
+    assert p.graph(m).n_nodes == 2 * 81 + 8, "the crate's top is not all graph nodes"
+    start = PoseRequest(np.array([1.5, 0.0]), 0.0, None)
+    plan = p.plan(m, start, (5.5, 0.0), explore=True)
+    pts = np.vstack([[1.5, 0.0], plan.poses[:, :2]])
+    ts = np.linspace(0.0, 1.0, 101)[:, None]
+    drive = np.vstack([a + ts * (b - a) for a, b in itertools.pairwise(pts)])
+    inside = (np.abs(drive[:, 0] - 3.0) < 0.5) & (np.abs(drive[:, 1]) < 1.0)
+    assert not inside.any(), (
+        f"the plan from the floor crosses the crate at {drive[inside][0]} (plan {pts.tolist()})"
+    )
+
+
+def test_a_first_mile_never_climbs_onto_an_island_above_the_start() -> None:
+    # replayed random-layout-change-0-12 (after the sides were obstacles): the top of a
+    # 0.5 m crate 1.5 m from the robot is within the first mile's slope allowance
+    # (0.05 m + 1.5 m · tan 20° capped at the 0.5 m level tolerance), so a first mile
+    # ended on it and the crawler drove into the crate's side. A climbing first mile
+    # may end only on a component that reaches down to the start's level (a ramp).
+    m = TopoMap(cell_size=0.5)
+    _floor_patch(m, (0.0, -1.0), 5, 9)  # the robot's floor, x 0-1
+    top = [m.add_node((2.5 + 0.5 * i, 0.0, 0.48), traversable=True) for i in range(3)]
+    for u, v in itertools.pairwise(top):
+        m.add_edge(u, v, ("pos", "tra"))
+    p = _astar()
+    start = PoseRequest(np.array([1.0, 0.0]), 0.0, None)
+    to_top = p.plan(m, start, (3.5, 0.0), explore=True)
+    assert to_top.node_ids[-1] not in top, f"a first mile climbed onto the crate: {to_top.node_ids}"

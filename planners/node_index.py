@@ -44,20 +44,29 @@ def _bin(
     ascending."""
     n = xy.shape[0]
     cell = np.empty(n, np.int64)
-    start = np.zeros(nx * ny + 1, np.int64)
     for i in range(n):
         cx = min(max(math.floor((xy[i, 0] - lo_x) / h), 0), nx - 1)
         cy = min(max(math.floor((xy[i, 1] - lo_y) / h), 0), ny - 1)
         cell[i] = cy * nx + cx
+    items = np.empty(n, np.int32)
+    return counting_sort(cell, nx * ny, items), items
+
+
+@nb.njit(cache=True)
+def counting_sort(cell: NDArray[np.int64], n_cells: int, order: NDArray[Any]) -> NDArray[np.int64]:
+    """Stable counting sort of N items by ``cell`` (N,) in [0, n_cells): fills ``order``
+    (N,) (any integer dtype) so that the items of cell c are order[start[c]:start[c+1]]
+    in ascending order; returns start (n_cells + 1,)."""
+    start = np.zeros(n_cells + 1, np.int64)
+    for i in range(cell.shape[0]):
         start[cell[i] + 1] += 1
-    for c in range(nx * ny):
+    for c in range(n_cells):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
-    items = np.empty(n, np.int32)
-    for i in range(n):
-        items[fill[cell[i]]] = i
+    for i in range(cell.shape[0]):
+        order[fill[cell[i]]] = i
         fill[cell[i]] += 1
-    return start, items
+    return start
 
 
 @nb.njit(cache=True, inline="always")

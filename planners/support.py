@@ -29,6 +29,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from topo_nav.planners.node_index import counting_sort
 from topo_nav.planners.plan import Embodiment
 
 
@@ -72,17 +73,10 @@ def _bucket_sort(
         lo_x, hi_x = min(lo_x, ix[i]), max(hi_x, ix[i])
         lo_y, hi_y = min(lo_y, iy[i]), max(hi_y, iy[i])
     nx, ny = hi_x - lo_x + 1, hi_y - lo_y + 1
-    starts = np.zeros(nx * ny + 1, np.int64)
     for i in range(n):
         ix[i] = (ix[i] - lo_x) * ny + (iy[i] - lo_y)  # the cell, in place
-        starts[ix[i] + 1] += 1
-    for c in range(nx * ny):
-        starts[c + 1] += starts[c]
-    fill = starts[:-1].copy()
     order = np.empty(n, np.int64)
-    for i in range(n):
-        order[fill[ix[i]]] = i
-        fill[ix[i]] += 1
+    starts = counting_sort(ix, nx * ny, order)
     origin = np.empty(2, np.int64)
     origin[0], origin[1] = lo_x, lo_y
     shape = np.empty(2, np.int64)

@@ -209,6 +209,7 @@ def run_navigator(quick: bool) -> dict[str, Any]:
             "replans": reps,
             "replan_ms": round(float(wall.mean()), 3),
             "replan_median_ms": round(float(np.median(wall)), 3),
+            "replan_p90_ms": round(float(np.percentile(wall, 90)), 3),
             "replan_p95_ms": round(float(np.percentile(wall, 95)), 3),
             "replan_min_ms": round(float(wall.min()), 3),
             "replan_cpu_median_ms": round(float(np.median(cpu)), 3),

@@ -27,10 +27,10 @@ deletions) of a map of 10⁴–10⁵; rebuilding the graph runs every rule over 
    depends on its ends and their neighbourhoods, so only the rows within two rings of
    the changed rows are re-costed (with the build's own row kernel, bit for bit), the
    contour only there; the component labels are patched from the old ones
-   (``graph_components``); obstacles and positions are O(N) gathers, and so are the
-   inputs of the ground-support walk the any-angle shortcut uses (the per-slot
-   verdicts ``candidate``, ``obstacle``, ``drop``, ``at_edge``, built into the walk's
-   index when a plan first asks for it).
+   (``graph_components``); obstacles and positions are O(N) gathers. The points of
+   the ground-support walk the any-angle shortcut uses (from the per-slot verdicts
+   ``candidate``, ``obstacle``, ``drop``, ``at_edge``) are kept filed by cell across
+   patches and refiled only at the changed and dirty slots (``support_file``).
 
 A change whose window holds more than ``PlannerParams.patch_max_share`` of the nodes is
 rebuilt in full (the patch would cost more). ``tests/planners/test_graph_patch.py``
@@ -56,7 +56,6 @@ from topo_nav.planners.graph import (
     component_labels,
     map_fingerprint,
     patch_rows,
-    register_map_support,
     slot_structure,
 )
 from topo_nav.planners.graph_changes import (
@@ -79,7 +78,8 @@ from topo_nav.planners.graph_splice import (
     splice_csr,
 )
 from topo_nav.planners.plan import Embodiment
-from topo_nav.planners.support import share_support
+from topo_nav.planners.support import register_support, share_support
+from topo_nav.planners.support_file import SupportFile
 
 
 class IncrementalGraph:
@@ -112,6 +112,7 @@ class IncrementalGraph:
         self._snap: Snapshot | None = None
         self._rev = 0
         self._s2g = np.zeros(0, np.int64)  # slot -> index in ``graph`` (-1: not in it)
+        self._support: SupportFile | None = None  # the walk's points, refiled per patch
         self.counts = {"builds": 0, "patches": 0, "unchanged": 0, "relabels": 0}
         self.walks = {"walked": 0, "reused": 0}
         self.last_window = 0
@@ -144,6 +145,7 @@ class IncrementalGraph:
         edge_reach(st, live, RULE_EDGES, snap.reach)
         self._s2g = np.full(n_slots, -1, np.int64)
         self._s2g[g.slots] = np.arange(g.n_nodes)
+        self._support = None  # filed anew from the snapshot at the next patch
         self.graph = g
         self.counts["builds"] += 1
         return g
@@ -201,7 +203,13 @@ class IncrementalGraph:
         state[changed] = CHANGED
         wpairs = np.ascontiguousarray(window[s.pairs])  # every one touches D (``focus``)
         g = self._splice(m, old, snap, state, old_s2g, wpairs, window, s.deg)
-        register_map_support(g, m, m.live_slots(), snap, self.params, self.body)
+        if self._support is None:
+            self._support = SupportFile(self.params, self.body, m.cell_size)
+        # the walk reads verdicts, flags, positions and normals: they changed only there
+        sup = self._support.update(
+            snap, snap.flags, snap.pos, snap.nor, np.union1d(changed, dslots), n_slots
+        )
+        register_support(g, lambda: sup)
         self.graph = g
         self.counts["patches"] += 1
         self.last_window = len(window)

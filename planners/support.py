@@ -371,6 +371,8 @@ class GroundSupport:
         nodes: graph nodes in cells of ``radius``; normals (N, 3) beside them.
         obstacles: obstacle nodes in cells of the clearance; depth (O,) how far below
             the ground each still counts (m: a step, or a body height for drop faces).
+            The walk reads only the points filed (``order``): a file kept across graph
+            patches (``support_file``) also holds points it has dropped.
         radius: support radius (m); step: sample spacing (m).
         body: the embodiment (step height, body height); max_slope: rad; clearance: m.
     """
@@ -406,12 +408,39 @@ class GroundSupport:
             prm,
         )
 
+    @staticmethod
+    def over(
+        *,
+        nodes: Buckets,
+        normals: NDArray[np.float64],
+        obstacles: Buckets,
+        depth: NDArray[np.float64],
+        radius: float,
+        body: Embodiment,
+        max_slope: float,
+        clearance: float,
+    ) -> GroundSupport:
+        """The support of filed ground ``nodes`` (normals (N, 3) by point index) and
+        ``obstacles`` (depth (O,) by point index); samples every ``radius / 2``."""
+        return GroundSupport(
+            nodes=nodes,
+            normals=np.ascontiguousarray(normals, dtype=np.float64).reshape(-1, 3),
+            obstacles=obstacles,
+            depth=np.ascontiguousarray(depth, dtype=np.float64),
+            radius=float(radius),
+            step=0.5 * float(radius),
+            body=body,
+            max_slope=float(max_slope),
+            clearance=float(clearance),
+        )
+
     def with_obstacles(self, points: NDArray[np.float64]) -> GroundSupport:
         """The same ground with (P, 3) more obstacle ``points`` (counted a step below
         the ground, as small obstacles on it)."""
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        extra = np.vstack([self.obstacles.pos, pts])
-        depth = np.concatenate([self.depth, np.full(len(pts), self.body.max_step_height)])
+        filed = self.obstacles.order  # the points filed (a kept file holds dropped ones too)
+        extra = np.vstack([self.obstacles.pos[filed], pts])
+        depth = np.concatenate([self.depth[filed], np.full(len(pts), self.body.max_step_height)])
         return dataclasses.replace(
             self, obstacles=Buckets.of(extra, self.obstacles.cell), depth=depth
         )
@@ -460,16 +489,15 @@ def ground_support(
     n_obst = len(obstacle_pos)
     deep = np.zeros(n_obst, bool) if drop is None else np.asarray(drop, bool)
     depth = np.where(deep, body.height, body.max_step_height).astype(np.float64)
-    return GroundSupport(
+    return GroundSupport.over(
         nodes=Buckets.of(pos, radius),
-        normals=np.ascontiguousarray(normals, dtype=np.float64).reshape(-1, 3),
+        normals=normals,
         obstacles=Buckets.of(obstacle_pos, max(clearance, radius)),
         depth=depth,
-        radius=float(radius),
-        step=0.5 * float(radius),
+        radius=radius,
         body=body,
-        max_slope=float(max_slope),
-        clearance=float(clearance),
+        max_slope=max_slope,
+        clearance=clearance,
     )
 
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from topo_nav.maps import TopoMap
 from topo_nav.maps import state as S
@@ -17,6 +18,7 @@ from topo_nav.planners import PlannerParams, PlanningError, get_planner
 from topo_nav.planners.graph import TraversableGraph, build_graph, graph_support
 from topo_nav.planners.graph_patch import IncrementalGraph
 from topo_nav.planners.plan import Embodiment
+from topo_nav.planners.support import Buckets
 from topo_nav.planners.synthetic import lattice_map, random_map
 
 FIELDS = (
@@ -112,7 +114,7 @@ def test_patched_graph_equals_a_rebuild_after_1000_random_change_sequences(chunk
             random_changes(m, rng, 8.0)
             got = inc.update(m)
             want = build_graph(m, params, BODY)
-            diff = differences(got, want)
+            diff = differences(got, want) + support_differences(m, got, want)
             assert not diff, f"seed {seed}, sequence {step}: patched graph differs in {diff}"
         assert inc.counts["builds"] == 1, f"seed {seed}: rebuilt {inc.counts}"
         patches += inc.counts["patches"]
@@ -363,13 +365,21 @@ LEVEL_PARAMS = (
 
 def support_differences(m: TopoMap, a: TraversableGraph, b: TraversableGraph) -> list[str]:
     """Names of the ground-support arrays (the shortcut's walk) in which two graphs of
-    ``m`` differ."""
+    ``m`` differ, as the walk reads them: the points filed, cell by cell in the
+    order it visits them (a file kept across patches also holds dropped points, and
+    its grid may reach farther)."""
     sa, sb = graph_support(m, a, PlannerParams()), graph_support(m, b, PlannerParams())
+
+    def cells(bk: Buckets) -> NDArray[np.int64]:
+        return np.floor(bk.pos[bk.order, :2] / bk.cell).astype(np.int64)
+
     pairs = {
-        "nodes": (sa.nodes.pos, sb.nodes.pos),
-        "normals": (sa.normals, sb.normals),
-        "obstacles": (sa.obstacles.pos, sb.obstacles.pos),
-        "depth": (sa.depth, sb.depth),
+        "nodes": (sa.nodes.pos[sa.nodes.order], sb.nodes.pos[sb.nodes.order]),
+        "node cells": (cells(sa.nodes), cells(sb.nodes)),
+        "normals": (sa.normals[sa.nodes.order], sb.normals[sb.nodes.order]),
+        "obstacles": (sa.obstacles.pos[sa.obstacles.order], sb.obstacles.pos[sb.obstacles.order]),
+        "obstacle cells": (cells(sa.obstacles), cells(sb.obstacles)),
+        "depth": (sa.depth[sa.obstacles.order], sb.depth[sb.obstacles.order]),
     }
     return [k for k, (x, y) in pairs.items() if not np.array_equal(x, y)]
 

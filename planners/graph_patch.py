@@ -27,7 +27,8 @@ deletions) of a map of 10⁴–10⁵; rebuilding the graph runs every rule over 
    depends on its ends and their neighbourhoods, so only the rows within two rings of
    the changed rows are re-costed (with the build's own row kernel, bit for bit), the
    contour only there; the component labels are patched from the old ones
-   (``graph_components``); obstacles and positions are O(N) gathers. The points of
+   (``graph_components``); obstacles and positions are O(N) gathers; the nodes'
+   xy index is the old one renumbered (``NodeIndex.patched``). The points of
    the ground-support walk the any-angle shortcut uses (from the per-slot verdicts
    ``candidate``, ``obstacle``, ``drop``, ``at_edge``) are kept filed by cell across
    patches and refiled only at the changed and dirty slots (``support_file``).
@@ -77,6 +78,7 @@ from topo_nav.planners.graph_splice import (
     rings,
     splice_csr,
 )
+from topo_nav.planners.node_index import NodeIndex
 from topo_nav.planners.plan import Embodiment
 from topo_nav.planners.support import register_support, share_support
 from topo_nav.planners.support_file import SupportFile
@@ -286,6 +288,9 @@ class IncrementalGraph:
             joined = np.flatnonzero(old_of < 0)
             joined = joined[np.argsort(ids[joined], kind="stable")]
             order = merge_id_order(old._id_order, old_of, ids, joined)
+        tree = None  # the old nodes' index renumbered, where the old graph had built one
+        if isinstance(old._tree, NodeIndex):
+            tree = old._tree.patched(pos, surv, (old_of < 0) | (state[slots] == CHANGED))
         return TraversableGraph(
             slots=slots,
             ids=ids,
@@ -300,6 +305,7 @@ class IncrementalGraph:
             body=self.body,
             fingerprint=map_fingerprint(m),
             _id_order=order,
+            _tree=tree,
         )
 
 

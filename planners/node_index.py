@@ -13,7 +13,10 @@ takes ~1 ms. It answers the calls the planners make the way ``cKDTree`` does:
   ascending.
 
 Ties in distance go to the lower index, so the answers depend only on the node
-positions (a patched graph and a rebuilt one snap alike).
+positions (a patched graph and a rebuilt one snap alike), not on the grid or on the
+order of the nodes within a cell: the index of a patched graph is the old one
+renumbered, its new and changed nodes refiled (``NodeIndex.patched``, O(N) int passes
+instead of bounds and a counting sort).
 """
 
 from __future__ import annotations
@@ -198,6 +201,60 @@ def _ball(
     return found
 
 
+@nb.njit(cache=True)
+def _rebin(
+    start: NDArray[np.int64],
+    items: NDArray[np.int32],
+    new_of_old: NDArray[np.int64],
+    refile: NDArray[np.bool_],
+    xy: NDArray[np.float64],
+    lo_x: float,
+    lo_y: float,
+    h: float,
+    nx: int,
+    ny: int,
+) -> tuple[bool, NDArray[np.int64], NDArray[np.int32]]:
+    """The bins of ``_bin`` after a patch: the old items renumbered (``new_of_old``,
+    -1: gone), those to ``refile`` (new indices: new or changed nodes) dropped and
+    filed at their cells now, after the others of the cell. (False, ...) when one lies
+    outside the grid's box (the bounds of the queries would not hold)."""
+    n = xy.shape[0]
+    n_cells = nx * ny
+    cell = np.full(n, -1, np.int64)
+    count = np.zeros(n_cells + 1, np.int64)
+    for c in range(n_cells):
+        for p in range(start[c], start[c + 1]):
+            v = new_of_old[items[p]]
+            if v >= 0 and not refile[v]:
+                cell[v] = c
+                count[c + 1] += 1
+    for v in range(n):
+        if not refile[v]:
+            continue
+        fx = (xy[v, 0] - lo_x) / h
+        fy = (xy[v, 1] - lo_y) / h
+        if not (0.0 <= fx < nx and 0.0 <= fy < ny):
+            return False, start, items
+        c = min(math.floor(fy), ny - 1) * nx + min(math.floor(fx), nx - 1)
+        cell[v] = c
+        count[c + 1] += 1
+    for c in range(n_cells):
+        count[c + 1] += count[c]
+    out = np.empty(n, np.int32)
+    fill = count[:-1].copy()
+    for c in range(n_cells):  # the kept ones first, in their old order (ascending)
+        for p in range(start[c], start[c + 1]):
+            v = new_of_old[items[p]]
+            if v >= 0 and not refile[v]:
+                out[fill[c]] = v
+                fill[c] += 1
+    for v in range(n):
+        if refile[v]:
+            out[fill[cell[v]]] = v
+            fill[cell[v]] += 1
+    return True, count, out
+
+
 class NodeIndex:
     """Uniform grid over (N, 2) xy points (m), about two points per cell.
 
@@ -219,6 +276,30 @@ class NodeIndex:
         self.nx = int(span[0] / self.h) + 1
         self.ny = int(span[1] / self.h) + 1
         self.start, self.items = _bin(self.xy, lo[0], lo[1], self.h, self.nx, self.ny)
+        self.n_built = self.n  # nodes when the grid was sized
+
+    def patched(
+        self, xy: NDArray[np.float64], new_of_old: NDArray[np.int64], refile: NDArray[np.bool_]
+    ) -> NodeIndex:
+        """The index of a patched graph's nodes ``xy`` (N', 2+): this one's nodes
+        renumbered by ``new_of_old`` (N,) (-1: gone) and the nodes ``refile`` (N',)
+        (new, or moved) filed anew; the same grid while every node lies in its box
+        and the count stays within a quarter of the one it was sized for, else built
+        anew."""
+        pts = np.ascontiguousarray(xy, dtype=np.float64)
+        n = len(pts)
+        if n == 0 or abs(n - self.n_built) > 0.25 * self.n_built:
+            return NodeIndex(pts)
+        lo_x, lo_y = float(self.lo[0]), float(self.lo[1])
+        ok, start, items = _rebin(
+            self.start, self.items, new_of_old, refile, pts, lo_x, lo_y, self.h, self.nx, self.ny
+        )
+        if not ok:
+            return NodeIndex(pts)
+        out = object.__new__(NodeIndex)
+        out.xy, out.n, out.h, out.lo, out.nx, out.ny = pts, n, self.h, self.lo, self.nx, self.ny
+        out.start, out.items, out.n_built = start, items, self.n_built
+        return out
 
     def query(self, x: ArrayLike, k: int = 1, distance_upper_bound: float = math.inf) -> Any:
         """(distances, indices) of the ``k`` nearest points closer than the bound."""

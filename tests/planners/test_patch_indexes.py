@@ -58,8 +58,8 @@ def test_a_patched_node_index_answers_like_brute_force(seed: int) -> None:
                 want = _brute_knn(xy, q, k)
                 assert row.tolist() == want.tolist(), f"seed {seed}, step {step}, k {k}, at {q}"
         for q in queries[:10]:
-            want = np.flatnonzero(np.hypot(*(xy - q).T) <= 1.5).tolist()
-            assert index.query_ball_point(q, 1.5) == want, f"seed {seed}, step {step}: ball"
+            inside = np.flatnonzero(np.hypot(*(xy - q).T) <= 1.5).tolist()
+            assert index.query_ball_point(q, 1.5) == inside, f"seed {seed}, step {step}: ball"
     assert 10 <= kept < 25, f"seed {seed}: grid kept {kept} of 25 times (some moves leave it)"
 
 

@@ -194,6 +194,45 @@ def _any_ground(
 #: a walk looking for gaps checks its samples for any ground at all every this many,
 #: then in between (a gap fails the walk whatever the heights: found in a few looks)
 GAP_STRIDE = 8
+#: the string pulling looks for a gap first this far (m) either side of the point of
+#: the segment nearest the last gap it found (the walks it tries fan out from one point
+#: and cross the same hole: ~15 looks instead of a stride pass over the whole segment)
+GAP_HINT_SPAN = 2.0
+
+
+@nb.njit(cache=True)
+def first_gap(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    nodes: Index,
+    nor: NDArray[np.float64],
+    prm: NDArray[np.float64],
+    hint_x: float,
+    hint_y: float,
+) -> int:
+    """A sample i (1..k-1, as ``walk`` spaces them) of the segment a → b with no ground
+    under it at any height (``_any_ground``), or -1 when every sample has some: first
+    the samples within ``GAP_HINT_SPAN`` of the point nearest (hint_x, hint_y) (NaN:
+    no hint), then every ``GAP_STRIDE``-th, then those in between. Which gap is found
+    depends on the order; whether there is one does not."""
+    dx = b[0] - a[0]
+    dy = b[1] - a[1]
+    length = np.sqrt(dx * dx + dy * dy)
+    k = max(1, int(np.ceil(length / prm[P_STEP])))
+    if not np.isnan(hint_x) and length > 0.0:
+        t = ((hint_x - a[0]) * dx + (hint_y - a[1]) * dy) / (length * length)
+        mid = math.floor(min(1.0, max(0.0, t)) * k + 0.5)
+        span = int(np.ceil(GAP_HINT_SPAN / prm[P_STEP]))
+        for i in range(max(1, mid - span), min(k - 1, mid + span) + 1):
+            t = i / k
+            if not _any_ground(a[0] + t * dx, a[1] + t * dy, nodes, nor, prm):
+                return i
+    for first in range(GAP_STRIDE):
+        for i in range(1 + first, k, GAP_STRIDE):
+            t = i / k
+            if not _any_ground(a[0] + t * dx, a[1] + t * dy, nodes, nor, prm):
+                return i
+    return -1
 
 
 @nb.njit(cache=True)
@@ -266,11 +305,8 @@ def walk(
     # a sample with no ground under it in xy fails the walk at any height: with
     # ``gaps``, look for such a gap first, spread along the segment, before the walk
     # proper (which must go in order, each sample's ground taken near the previous one)
-    for first in range(GAP_STRIDE if gaps else 0):
-        for i in range(1 + first, k, GAP_STRIDE):
-            t = i / k
-            if not _any_ground(a[0] + t * dx, a[1] + t * dy, nodes, nor, prm):
-                return False
+    if gaps and first_gap(a, b, nodes, nor, prm, np.nan, np.nan) >= 0:
+        return False
     z = a[2]
     for i in range(1, k):
         t = i / k
@@ -347,14 +383,24 @@ def _pull(
     for i in range(m):
         keep[i] = i
     i = m - 1
+    hint_x = hint_y = np.nan  # where the last gap was found
     while i < n - 1:
         nxt = i + 1
         for j in range(n - 1, i + 1, -1):
             if not same_surface(pts[i], pnor[i], pts[j], pnor[j], prm[P_MAX_STEP]):
                 continue
             # after the first try from i fails, the others likely cross the same gap:
-            # look for gaps first (the answers are the same)
-            if walk(pts[i], pts[j], nodes, nor, obst, prm, j < n - 1):
+            # look for gaps first, near the last one found (the answers are the same)
+            if j < n - 1:
+                gap = first_gap(pts[i], pts[j], nodes, nor, prm, hint_x, hint_y)
+                if gap >= 0:
+                    dx = pts[j, 0] - pts[i, 0]
+                    dy = pts[j, 1] - pts[i, 1]
+                    k = max(1, int(np.ceil(np.sqrt(dx * dx + dy * dy) / prm[P_STEP])))
+                    hint_x = pts[i, 0] + gap / k * dx
+                    hint_y = pts[i, 1] + gap / k * dy
+                    continue
+            if walk(pts[i], pts[j], nodes, nor, obst, prm):
                 nxt = j
                 break
         keep[m] = nxt

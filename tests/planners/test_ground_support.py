@@ -127,6 +127,55 @@ def test_the_compiled_walk_matches_the_plain_reference_on_random_segments() -> N
     assert 40 < supported < 360, "the segments exercised both answers"
 
 
+def pull_reference(sup: GroundSupport, pts: np.ndarray, nor: np.ndarray, fixed: int) -> list[int]:
+    """The string pulling of ``GroundSupport.shortcut`` in plain Python: from each kept
+    point the farthest later point on the same surface that it walks to (the walk as
+    tested above)."""
+    n = len(pts)
+    keep = list(range(min(max(fixed, 1), n)))
+    i = keep[-1]
+    while i < n - 1:
+        nxt = i + 1
+        for j in range(n - 1, i + 1, -1):
+            d = pts[j] - pts[i]
+            tol = sup.body.max_step_height + 0.02 * float(np.linalg.norm(d))
+            if abs(float(nor[i] @ d)) > tol or abs(float(nor[j] @ d)) > tol:
+                continue  # another surface
+            if sup.supported(pts[i], pts[j]):
+                nxt = j
+                break
+        keep.append(nxt)
+        i = nxt
+    return keep
+
+
+def test_the_shortcut_pulls_the_string_as_the_plain_reference_across_holes() -> None:
+    # a floor with clusters of holes wider than the support radius (gaps the pulling's
+    # tries cross again and again: it looks near the last gap first) and a ramp
+    rng = np.random.default_rng(3)
+    holes = rng.uniform(1.0, 14.0, (12, 2))
+
+    def skip(x: float, y: float) -> bool:
+        return bool(np.any(np.hypot(holes[:, 0] - x, holes[:, 1] - y) < 0.8))
+
+    pos, nor = _lattice(31, 31, skip=skip, z=lambda x, y: 0.1 * max(0.0, x - 12.0))
+    sup = _support(pos, nor)
+    pulled = 0
+    for trial in range(40):
+        # a wandering path of nearby nodes (as a plan is): steps of up to 1.5 m
+        at = [int(rng.integers(len(pos)))]
+        for _ in range(int(rng.integers(5, 60))):
+            near = np.flatnonzero(np.hypot(*(pos[:, :2] - pos[at[-1], :2]).T) < 1.5)
+            at.append(int(rng.choice(near)))
+        pts, pn = pos[at], nor[at]
+        fixed = int(rng.integers(0, 3))
+        got = sup.shortcut(pts, pn, fixed)
+        want = pts[pull_reference(sup, pts, pn, fixed)]
+        assert np.array_equal(got, want), f"trial {trial}: {len(got)} points, reference {len(want)}"
+        pulled += len(want) < len(pts)
+    assert pulled > 30, "the paths were pulled"
+
+
 def test_known_answers_floor_gap_step_ramp_obstacle_and_deck() -> None:
     floor, fn = _lattice(12, 6, skip=lambda x, y: 2.4 < x < 3.6)  # a 1.5 m wide hole
     sup = _support(floor, fn)

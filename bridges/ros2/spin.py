@@ -13,7 +13,9 @@ def spin(make_node: Callable[[Any], Any], argv: list[str], threads: int = 4) -> 
     """Create a node in a fresh context and spin it until shutdown (SIGINT/SIGTERM)."""
     try:
         import rclpy
-        from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+        from rclpy.executors import ExternalShutdownException
+
+        from topo_nav.bridges.ros2.executor import HandOffExecutor
     except ImportError:
         raise OptionalDependencyError("rclpy", "ros2") from None
     from rclpy._rclpy_pybind11 import RCLError
@@ -24,7 +26,7 @@ def spin(make_node: Callable[[Any], Any], argv: list[str], threads: int = 4) -> 
     except RCLError as exc:  # unparsable --ros-args / params file
         raise ConfigError(f"ROS 2 arguments: {str(exc).splitlines()[0]}") from None
     node = None
-    executor = MultiThreadedExecutor(num_threads=threads, context=context)
+    executor = HandOffExecutor(num_threads=threads, context=context)
     try:
         node = make_node(context)
         executor.add_node(node)

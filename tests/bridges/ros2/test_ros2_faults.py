@@ -119,12 +119,6 @@ def test_thirty_percent_of_clouds_dropped(rig: Rig) -> None:
         rig.set_sim(fault_cloud_drop=0.0)
 
 
-@pytest.mark.xfail(
-    reason="issue 13 open: with TF 200 ms late, 6-11 of ~100 clouds time out waiting (5 % "
-    "allowed) on main since this stop's planner/mapping merges, at load 2 as well; the "
-    "branch with only the /tf-callback fix lost 0 of 103-111",
-    strict=False,
-)
 def test_tf_and_odometry_200_ms_late(rig: Rig) -> None:
     lost_before = rig.drops().get("no_transform", 0)
     frames_before = rig.status()["frames"]

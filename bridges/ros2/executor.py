@@ -62,7 +62,7 @@ class HandOffExecutor(MultiThreadedExecutor):
         wait_condition: Callable[[], bool] = lambda: False,
     ) -> None:
         try:
-            handler, _entity, _node = self.wait_for_ready_callbacks(
+            ready: tuple[Any, Any, Any] = self.wait_for_ready_callbacks(
                 timeout_sec, None, wait_condition
             )
         except (
@@ -72,23 +72,27 @@ class HandOffExecutor(MultiThreadedExecutor):
             ConditionReachedException,
         ):
             return
+        handler = ready[0]
         with self._queued_lock:
             started = self._queued.get(handler)
             fresh = started is None
             if started is None:
                 started = self._queued[handler] = threading.Event()
-        if fresh:  # a handler still queued is yielded again: it is not queued twice
-
-            def run() -> None:
-                started.set()
-                with self._queued_lock:
-                    self._queued.pop(handler, None)
-                handler()
-
-            self._executor.submit(run)
+        if fresh:  # a handler queued or running is yielded again: it is not queued twice
+            self._executor.submit(self._run, handler, started)
             self._futures.append(handler)
         started.wait(self.handoff_timeout_s)
         for future in self._futures[:]:
             if future.done():
                 self._futures.remove(future)
                 future.result()  # raise any exception of a callback, as rclpy does
+
+    def _run(self, handler: Any, started: threading.Event) -> None:
+        """In a worker: let the spin thread go on, run the callback (a coroutine callback
+        that awaits returns early, undone, and is handed over again to resume)."""
+        started.set()
+        try:
+            handler()
+        finally:
+            with self._queued_lock:
+                self._queued.pop(handler, None)

@@ -62,6 +62,7 @@ def diagnostic_array(status: dict[str, Any], *, stamp: float) -> DiagnosticArray
             "cloud_age_s": status.get("cloud_age_s"),
             "transform_age_s": status.get("transform_age_s"),
             "tf_lookup_ms": status.get("tf_lookup_ms"),
+            "cloud_lag_ms_p90": (status.get("cloud_lag_ms") or {}).get("p90"),
             "pending_clouds": status.get("pending_clouds"),
             "mount": status.get("mount"),
             **{f"drops.{k}": v for k, v in sorted(drops.items())},

@@ -104,6 +104,9 @@ class NavNode(LifecycleNode):
         self._plan_latency_ms = math.nan
         self._last_cmd = STOP
         self._cloud_times: deque[float] = deque(maxlen=50)
+        # a mapped cloud's age (ms, node clock − cloud stamp): transport, queueing, TF
+        # waits and mapping; the last minute at 10 Hz
+        self._cloud_lag_ms: deque[float] = deque(maxlen=600)
         self.transition_ms: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -468,6 +471,7 @@ class NavNode(LifecycleNode):
     def _after_cloud(self, outcome: CloudOutcome | None) -> None:
         if outcome is None or outcome.waiting:
             return
+        self._cloud_lag_ms.append(1e3 * (self.now_seconds() - outcome.stamp))
         if outcome.pitch_command is not None:
             self._publish_pitch(outcome.pitch_command)
         if outcome.map_changed:
@@ -600,6 +604,17 @@ class NavNode(LifecycleNode):
             else None
         )
         out["cloud_age_s"] = round(now - times[-1], 3) if times else None
+        lags = np.asarray(self._cloud_lag_ms)
+        out["cloud_lag_ms"] = (
+            {
+                "median": round(float(np.median(lags)), 2),
+                "p90": round(float(np.percentile(lags, 90)), 2),
+                "max": round(float(lags.max()), 2),
+                "clouds": int(lags.size),
+            }
+            if lags.size
+            else None
+        )
         out["sensor_rate_hz"] = self.robot.sensor.rate_hz
         if core is not None:
             age = core.transform_age(self.now_seconds())

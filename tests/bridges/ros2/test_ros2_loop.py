@@ -165,6 +165,10 @@ def test_crawler_loop_goal_plan_motion_actions_services_and_bad_input(tmp_path: 
             120,  # ≈ 9 s alone; a loaded CI machine starves the three processes
             f"the robot to approach the goal {goal} from {here}",
         )
+        lag = _json(client, "topo_nav/status").get("cloud_lag_ms") or {}
+        assert lag.get("clouds", 0) > 0 and lag["median"] <= lag["p90"] <= lag["max"], (
+            f"~/status cloud_lag_ms (a mapped cloud's age) missing or inconsistent: {lag}"
+        )
         res = client.call(Trigger, "topo_nav/cancel_goal", Trigger.Request())
         if res.success:  # else the goal was reached already: nothing to cancel
             assert res.message == "goal canceled"

@@ -9,6 +9,9 @@ lookups (the cloud placed in ``map`` at its stamp, base and sensor poses) → AT
 → replan → publish → DDS → here. ``tf_lookup_ms``: the node's median cost of those lookups
 per cloud.
 ``node_plan_ms`` is the node's own measure (cloud received → plan published).
+``cloud_lag_ms``: every mapped cloud's age when mapped (the node's clock − its stamp:
+DDS, queueing, TF waits and mapping), over the last minute, from ``~/status``; unlike the
+plans, which come only when a map update changes the plan, it counts every cloud.
 ``lifecycle``: after the run the node is walked deactivate → cleanup → configure →
 activate through ``~/change_state``: its own time per transition and the client's
 round trip (``transition_ms_at_start``: the autostart's configure and activate, the
@@ -112,6 +115,7 @@ def _latency(quick: bool) -> dict[str, Any]:
             "max": _r(arr.max()) if len(arr) else None,
         },
         "node_plan_ms_median": _r(np.median(node_arr)) if len(node_arr) else None,
+        "cloud_lag_ms": final.get("cloud_lag_ms"),
         "map_nodes": final.get("nodes"),
         "frames": final.get("frames"),
         "cloud_processing_ms_last": final.get("last_cloud_ms"),

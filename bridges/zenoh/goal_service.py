@@ -28,34 +28,29 @@ MAX_HANDLES = 64  # goal ids remembered for cancel and status
 
 
 class GoalService:
-    """Goals for ``navigator`` (a ``topo_nav.navigation.navigator.Navigator``) in ``frame_id``.
+    """Goals for ``stack`` (a ``topo_nav.navigation.stack.NavStack``: its ``go_to`` plans
+    on the fleet map as it is when the goal comes) in ``frame_id``.
 
     Args:
         can_drive: False when the node has no robot to move (no simulator): every goal
             is refused with that reason.
-        before_goal: called with each valid goal before it is converted and planned
-            (the fleet map's ``catch_up``: a goal is planned on the peers' maps and
-            frames as they are when it comes); a failure there is logged and the goal
-            planned on the map as it is.
     """
 
     def __init__(
         self,
         *,
-        navigator: Any,
+        stack: Any,
         frame_id: str,
         can_drive: bool,
         fleet_frame: str | None = None,
         to_own: Callable[[], NDArray[np.float64] | None] | None = None,
-        before_goal: Callable[[], object] | None = None,
     ) -> None:
-        self.navigator = navigator
+        self.stack = stack
         self.frame_id = frame_id
         self.can_drive = can_drive
         # goals in the fleet frame are converted with own <- fleet (None: not aligned)
         self.fleet_frame = fleet_frame if fleet_frame != frame_id else None
         self.to_own = to_own
-        self.before_goal = before_goal
         self.counts = {"goals": 0, "goals_refused": 0, "cancels": 0, "cancels_refused": 0}
         self.external: GoalHandle | None = None  # the last goal that came over Zenoh
         self._handles: OrderedDict[int, GoalHandle] = OrderedDict()
@@ -92,10 +87,9 @@ class GoalService:
             req = parse_goal(self._payload(query), frame_id=self.frame_id, other_frames=others)
             goal = np.asarray(req.as_array(), np.float64)
             z = req.z
-            self._prepare()
             if req.frame != self.frame_id:
                 goal, z = self._from_fleet(goal, z)
-            handle = self.navigator.go_to(goal, z=z)
+            handle = self.stack.go_to(goal, z=z)
             gid = self.remember(handle)
             self.external = handle
             if handle.status is GoalStatus.REJECTED:
@@ -110,14 +104,6 @@ class GoalService:
             self.counts["goals_refused"] += 1
             log.exception("goal request failed")
             query.reply(query.key_expr, answer(False, None, f"internal error: {exc}"))
-
-    def _prepare(self) -> None:
-        if self.before_goal is None:
-            return
-        try:
-            self.before_goal()
-        except Exception as exc:  # plan on the map as it is rather than refuse the goal
-            self._log.warning("before_goal", f"goal planned on the previous fleet map: {exc}")
 
     def _from_fleet(
         self, goal: NDArray[np.float64], z: float | None

@@ -108,9 +108,8 @@ class ZenohNode:
         }
         goal_key = keys.robot_key(robot_id, "goal")
         self.goals = GoalService(
-            navigator=self.navigator, frame_id=self.mapper.frame_id, can_drive=can_drive,
+            stack=stack, frame_id=self.mapper.frame_id, can_drive=can_drive,
             fleet_frame=fleet_params.frame_id, to_own=self._own_from_fleet,
-            before_goal=stack.fleet_map.catch_up if stack.fleet_map is not None else None,
         )  # fmt: skip
         if stack.fleet_map is not None:
             stack.fleet_map.connect(self.fleet.planning_inputs, self.fleet.version)

@@ -179,3 +179,35 @@ def test_a_goal_right_after_a_new_alignment_is_planned_on_the_fleet_map() -> Non
     assert nav.plan is not None and not nav.plan.subgoal, f"explored: {handle.status}"
     assert nav.plan.length >= 5.2, f"plan of {nav.plan.length:.2f} m to x = 5.6"
     nav.close()
+
+
+def test_every_goal_through_the_stack_is_planned_on_the_fleet_map_as_it_is_now() -> None:
+    """``NavStack.go_to`` catches the fleet map up before it plans, so a goal from any
+    caller (Python, the ROS 2 node, the Zenoh goal service) right after a new alignment
+    is planned on the peers' maps, not on the fusion of ``refresh_s`` before."""
+    from topo_nav.core.config import Config
+    from topo_nav.navigation.stack import NavStack
+
+    own = strip(0.0, 2.0, "b", frame="b/odom")
+    a = strip(0.0, 4.4, "a", frame="a/odom")
+    cfg = Config(
+        fleet=FleetParams(plan_on="fleet", refresh_s=1e6),  # no paced re-merge in the test
+        planner=PlannerParams(planner="astar", clearance=0.1),
+    )
+    stack = NavStack.from_config("crawler", cfg, seed=0, robot_id="b", frame_id="b/odom", map_=own)
+    assert stack.fleet_map is not None, "plan_on: fleet builds a fleet map"
+    aligned: dict[str, np.ndarray] = {}
+    version = [0]
+    parts = [NodeSet.from_topomap(a, "a")]
+    stack.fleet_map.connect(lambda: (parts if aligned else [], dict(aligned)), lambda: version[0])
+    stack.fleet_map.refresh(0.0, force=True)
+    aligned["a"] = transform_xyyaw(6.0, 0.0, 0.0, math.pi)
+    version[0] += 1  # b's alignment adopted, within refresh_s of the last fusion
+    stack.step((0.2, 0.0, 0.0), 0.5)
+    handle = stack.go_to((5.6, 0.0))
+    plan = stack.navigator.plan
+    assert plan is not None and not plan.subgoal, (
+        f"the goal only a has seen was not planned on the fleet map: {handle.status}"
+    )
+    assert plan.length >= 5.2, f"plan of {plan.length:.2f} m to x = 5.6"
+    stack.close()

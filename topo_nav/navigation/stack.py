@@ -18,12 +18,14 @@ does).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import replace
 
 from numpy.typing import ArrayLike
 
 from topo_nav.core.command import Command
 from topo_nav.core.config import Config, load_config
+from topo_nav.core.errors import TopoNavError
 from topo_nav.core.events import MapUpdate
 from topo_nav.core.frame import Frame
 from topo_nav.core.robots import RobotProfile, load_profile
@@ -35,6 +37,8 @@ from topo_nav.navigation.goal import GoalHandle
 from topo_nav.navigation.navigator import Navigator, make_planner
 from topo_nav.navigation.source import MapProvider
 from topo_nav.planners import Planner, PoseRequest
+
+log = logging.getLogger(__name__)
 
 __all__ = ["NavStack"]
 
@@ -192,7 +196,18 @@ class NavStack:
     # ------------------------------------------------------------------ goals
     def go_to(self, goal: ArrayLike | PoseRequest, *, z: float | None = None) -> GoalHandle:
         """Start a goal ((x, y), (x, y, yaw), 4x4 or ``PoseRequest`` in ``frame_id``;
-        ``z``: its height, the level of a multi-level map); preempts the last."""
+        ``z``: its height, the level of a multi-level map); preempts the last.
+
+        With a fleet map, the goal is planned on the peers' maps and frames as they are
+        when it comes (``FleetMapProvider.catch_up``), whoever sends it: a goal right
+        after a new alignment or a peer's delta is otherwise planned on the previous
+        fusion for up to ``fleet.refresh_s``. A fusion that fails is logged and the goal
+        planned on the fleet map as it was."""
+        if self.fleet_map is not None:
+            try:
+                self.fleet_map.catch_up()
+            except TopoNavError as exc:
+                log.warning("goal planned on the previous fleet map: %s", exc)
         return self.navigator.go_to(goal, z=z)
 
     def cancel(self) -> None:

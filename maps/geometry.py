@@ -74,6 +74,24 @@ RIM_MIN_SPREAD = 0.15
 # the floor 5 m away, 0.2 m above the sensor, is decided)
 SIDE_MIN_INPUTS = 5.0
 SIDE_DECIDED = 0.02
+# Step 2 (sided winners): a SIDED node does not win an input farther off its plane than
+# (V_thv / 2) · sin θ_nor. The nodes of one surface stand about V_thv apart, so the
+# inputs a node should learn lie within about V_thv / 2 of it (beyond, the next node of
+# the surface is as near); on a surface through it tilted by at most θ_nor (the angle
+# under which the learner takes two normals for one surface: the ``nor`` edge) they lie
+# within that distance of its plane. An input farther off belongs to another surface:
+# the face under a platform's rim seen edge-on from beside it, where the views decide
+# no side and the rim node, the nearest node, would learn the face (issue 17, bridge)
+PLANE_GATE_REACH = 0.5
+
+
+def plane_gate(vigilance: float, cos_nor: float) -> float:
+    """The largest offset (m) of an input from a SIDED node's plane along its normal that
+    the node may still win: ``PLANE_GATE_REACH`` · ``vigilance`` · sin θ_nor (0.086 m at
+    V_thv 0.5 m, θ_nor 20°)."""
+    return PLANE_GATE_REACH * vigilance * float(np.sqrt(max(0.0, 1.0 - cos_nor * cos_nor)))
+
+
 # below this side (≈ sin 1°) a node is an underside: a surface seen edge-on, at the
 # sensor's own height, has views on both sides of its plane and a side near 0
 EDGE_ON = 0.02

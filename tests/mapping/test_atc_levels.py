@@ -11,6 +11,7 @@ from topo_nav.core.params.atc_dt import ATCDTParams
 from topo_nav.core.robots import load_profile
 from topo_nav.mapping.atc.dt import ATCDT
 from topo_nav.mapping.deletion.common import facing
+from topo_nav.maps import geometry as G
 from topo_nav.maps import state as S
 
 
@@ -76,3 +77,72 @@ def test_deletion_judges_each_level_only_from_its_own_side(sided: ATCDT) -> None
     assert not facing(st, top, below).any(), "the deck top judged from the floor under it"
     assert facing(st, top, above).all()
     assert facing(st, under, below).all() and not facing(st, under, above).any()
+
+
+def _rim_scene() -> tuple[ATCDT, np.ndarray]:
+    """A platform top at z 1.0 (x 0.25..1.75: its rim nodes 0.25 m in from the west
+    edge at x 0), learned from above: 16 SIDED, traversable nodes and no node of the
+    face under the edge."""
+    atc = ATCDT(ATCDTParams(), load_profile("crawler"), seed=0)
+    m = atc.map_
+    ids = np.array([[m.add_node([0.25 + 0.5 * j, 0.5 * i, 1.0]) for j in range(4)] for i in range(4)])
+    for i in range(4):
+        for j in range(4):
+            for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):
+                if 0 <= i + di < 4 and 0 <= j + dj < 4:
+                    m.add_edge(int(ids[i, j]), int(ids[i + di, j + dj]), ("pos",))
+    rng = np.random.default_rng(0)
+    eye = np.array([1.0, 0.75, 1.65])  # the robot on the top
+    top = np.column_stack([rng.uniform(0.0, 2.0, 800), rng.uniform(-0.25, 1.75, 800), np.ones(800)])
+    atc.fit_samples(top, np.arange(800), origin=eye)
+    assert m.sided[m.rows_of(ids.ravel())].all() and m.traversable.all()
+    return atc, ids
+
+
+def _face_inputs(atc: ATCDT, n: int) -> None:
+    """``n`` inputs on the west face under the rim (x 0, z 0.65..1.0: a deck's edge),
+    seen from 4 m west by a sensor at the top's height: edge-on to the top, so its
+    inputs read as seen from above the top (the sensor is above them) or, within 5 cm
+    of the rim, decide nothing; the sided rule lets them all in."""
+    rng = np.random.default_rng(1)
+    face = np.column_stack(
+        [rng.normal(0.0, 0.01, n), rng.uniform(-0.25, 1.75, n), rng.uniform(0.65, 1.0, n)]
+    )
+    for k in range(0, n, 100):
+        atc.fit_samples(face, np.arange(k, min(k + 100, n)), origin=np.array([-4.0, 0.75, 1.0]))
+
+
+def test_a_rim_node_does_not_win_the_face_under_its_edge_seen_edge_on() -> None:
+    """Issue 17, bridge world: nodes 0.3 m in from block B's rim won ~200 inputs of the
+    face below (their mean 0.25 m under the node), seen edge-on from the corridor where
+    ``sensor_side`` decides nothing; their own inputs became the face and their label
+    followed. A SIDED node does not win an input farther than V_thv/2 · sin θ_nor off its
+    plane (``geometry.plane_gate``): the face gets nodes of its own."""
+    atc, ids = _rim_scene()
+    _face_inputs(atc, 2000)
+    m = atc.map_
+    rows = m.rows_of(ids.ravel())
+    mean_z = m.evidence[rows, S.EV_MEAN + 2]
+    gate = G.plane_gate(atc.vigilance_, atc.cos_nor)
+    assert (mean_z > 1.0 - gate).all(), f"top nodes learned the face: inputs' mean z {mean_z}"
+    assert m.traversable[rows].all(), (
+        f"{(~m.traversable[rows]).sum()} top nodes not traversable after the face was seen"
+    )
+    slope = np.degrees(np.arccos(m.normals[rows, 2]))
+    assert (slope < 10.0).all(), f"top slopes {slope.round(1)}"
+    face = (m.positions[:, 0] < 0.1) & (m.positions[:, 2] < 0.95)
+    assert face.sum() >= 2, f"the face has {face.sum()} nodes of its own"
+
+
+def test_without_the_plane_gate_the_rim_learns_the_face(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same scene with the gate off (every offset admitted, the sided rule alone):
+    the rim nodes win the face's undecided inputs and stop being traversable — the
+    failure the gate prevents."""
+    monkeypatch.setattr(G, "plane_gate", lambda vigilance, cos_nor: np.inf)
+    atc, ids = _rim_scene()
+    _face_inputs(atc, 2000)
+    m = atc.map_
+    rim = m.rows_of(ids[:, 0])
+    assert (~m.traversable[rim]).sum() >= 2, (
+        f"the failure this test guards against is gone: rim traversable {m.traversable[rim]}"
+    )

@@ -213,6 +213,7 @@ class ATCDT:
             touched,
             np.ascontiguousarray(o, dtype=np.float64),
             G.UNDERSIDE_MARGIN,
+            G.plane_gate(self.vigilance_, self.cos_nor),
             bool(self.params.sided_winners),
         )
         self.touched_ = touched[:n_t].copy()

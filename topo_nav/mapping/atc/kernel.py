@@ -71,6 +71,7 @@ def _touch(
 @nb.njit(cache=True, inline="always")
 def _admissible(
     flags: NDArray[np.uint8],
+    pos: NDArray[np.float64],
     nor: NDArray[np.float64],
     s: int,
     qx: float,
@@ -78,12 +79,18 @@ def _admissible(
     qz: float,
     origin: NDArray[np.float64],
     margin: float,
+    plane_gate: float,
 ) -> bool:
     """May slot ``s`` learn input q seen from ``origin``? Not when it is SIDED and the
-    input is seen from the other side of its surface (``geometry.sensor_side``)."""
+    input lies more than ``plane_gate`` m off its plane (another surface: the face
+    under a platform's rim seen edge-on, where no side is decided) or is seen from the
+    other side of its surface (``geometry.sensor_side``)."""
     f = flags[s]
     if (f & S.SIDED) == 0:
         return True
+    off = (qx - pos[s, 0]) * nor[s, 0] + (qy - pos[s, 1]) * nor[s, 1] + (qz - pos[s, 2]) * nor[s, 2]
+    if abs(off) > plane_gate:
+        return False
     e = sensor_side(
         origin[0], origin[1], origin[2], qx, qy, qz, nor[s, 0], nor[s, 1], nor[s, 2], margin
     )
@@ -105,6 +112,7 @@ def _scan_cell_sided(
     qz: float,
     origin: NDArray[np.float64],
     margin: float,
+    plane_gate: float,
     d1: float,
     s1: int,
     d2: float,
@@ -119,7 +127,7 @@ def _scan_cell_sided(
         dz = pos[s, 2] - qz
         d = dx * dx + dy * dy + dz * dz
         if (d < d2 or (d == d2 and s < s2)) and _admissible(
-            flags, nor, s, qx, qy, qz, origin, margin
+            flags, pos, nor, s, qx, qy, qz, origin, margin, plane_gate
         ):
             d1, s1, d2, s2 = offer(d1, s1, d2, s2, d, s)
         s = g_next[s]
@@ -142,6 +150,7 @@ def winners(
     max_r: float,
     origin: NDArray[np.float64],
     margin: float,
+    plane_gate: float,
     sided: bool,
 ) -> tuple[int, float, int, float]:
     """Two nearest live slots within ``max_r`` <= ``reach`` · ``cell`` (m) of q: (s1,
@@ -162,7 +171,7 @@ def winners(
                 if sided:
                     d1, s1, d2, s2 = _scan_cell_sided(
                         g_head, g_next, pos, nor, flags, j, qx, qy, qz, origin, margin,
-                        d1, s1, d2, s2,
+                        plane_gate, d1, s1, d2, s2,
                     )  # fmt: skip
                 else:
                     d1, s1, d2, s2 = S.scan_cell(
@@ -267,6 +276,7 @@ def fit_frame(
     touched: NDArray[np.int64],
     origin: NDArray[np.float64],
     side_margin: float,
+    plane_gate: float,
     sided: bool,
 ) -> tuple[int, int]:
     """Learn the samples ``points[idx]`` (P, 3) m seen from the sensor at ``origin``
@@ -303,7 +313,7 @@ def fit_frame(
         # the nodes that may learn this input (sided)
         s1, d1, s2, d2 = winners(
             st.g_keys, st.g_head, st.g_next, st.pos, st.nor, st.flags, cell, reach,
-            vx, vy, vz, vigilance, origin, side_margin, sided,
+            vx, vy, vz, vigilance, origin, side_margin, plane_gate, sided,
         )  # fmt: skip
         # Step 3: vigilance test
         if s1 < 0 or not d1 < vig2:

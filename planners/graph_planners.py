@@ -32,8 +32,14 @@ from topo_nav.planners.snapping import (
     snap_goal,
     snap_start,
 )
+from topo_nav.planners.support import GroundSupport
 
 _WARM: list[bool] = []  # non-empty once the compiled kernels are loaded in this process
+# the shortcut's support (the graph's, its clearance widened by the smoothing margin),
+# made once per graph support and margin: not on every query
+_WIDENED: weakref.WeakKeyDictionary[GroundSupport, tuple[float, GroundSupport]] = (
+    weakref.WeakKeyDictionary()
+)
 
 
 def _warm_up() -> None:
@@ -382,11 +388,16 @@ class GraphPlanner:
         (``support.GroundSupport.shortcut``), from the exact start and to the exact
         ``goal`` (None: a sub-goal) where the ground to them is supported too; a first
         mile is kept as it is; ``points`` (P, 3) are obstacles too. At least two points."""
-        sup = graph_support(m, g, self.params)
+        base = graph_support(m, g, self.params)
         # the shortcut runs close to corners, and an obstacle's corner lies up to
         # ~V_thv/3 outside the segment joining its nearest surface nodes: the smoothing
         # margin on top of the clearance, as for OMPL's smoothing
-        sup = dataclasses.replace(sup, clearance=sup.clearance + self.params.smoothing_margin)
+        margin = self.params.smoothing_margin
+        got = _WIDENED.get(base)
+        if got is None or got[0] != margin:
+            got = (margin, dataclasses.replace(base, clearance=base.clearance + margin))
+            _WIDENED[base] = got
+        sup = got[1]
         if points is not None and len(points):
             sup = sup.with_obstacles(points)
         pts = g.pos[path]

@@ -85,7 +85,9 @@ def _rim_scene() -> tuple[ATCDT, np.ndarray]:
     face under the edge."""
     atc = ATCDT(ATCDTParams(), load_profile("crawler"), seed=0)
     m = atc.map_
-    ids = np.array([[m.add_node([0.25 + 0.5 * j, 0.5 * i, 1.0]) for j in range(4)] for i in range(4)])
+    ids = np.array(
+        [[m.add_node([0.25 + 0.5 * j, 0.5 * i, 1.0]) for j in range(4)] for i in range(4)]
+    )
     for i in range(4):
         for j in range(4):
             for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):

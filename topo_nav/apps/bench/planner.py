@@ -37,8 +37,9 @@ def _queries(side: int, n: int, rng: np.random.Generator) -> np.ndarray:
     return np.hstack([a, b]).astype(np.float64)
 
 
-def _time_queries(planner: Any, m: Any, q: np.ndarray) -> tuple[float, float, float]:
-    """(mean ms, p95 ms, mean cost) of ``planner.plan`` over the queries."""
+def _time_queries(planner: Any, m: Any, q: np.ndarray) -> tuple[float, float, float, float]:
+    """(mean ms, p95 ms, mean cost, median ms) of ``planner.plan`` over the queries (the
+    median next to the mean: on a shared machine a few preempted queries make the mean)."""
     times, costs = [], []
     for sx, sy, gx, gy in q:
         t0 = time.perf_counter()
@@ -46,7 +47,7 @@ def _time_queries(planner: Any, m: Any, q: np.ndarray) -> tuple[float, float, fl
         times.append(time.perf_counter() - t0)
         costs.append(plan.cost)
     t = 1e3 * np.array(times)
-    return float(t.mean()), float(np.percentile(t, 95)), float(np.mean(costs))
+    return float(t.mean()), float(np.percentile(t, 95)), float(np.mean(costs)), float(np.median(t))
 
 
 def _time_searches(planner: Any, m: Any, q: np.ndarray, side: int, heuristic: bool) -> float:
@@ -79,7 +80,12 @@ def run_planner(quick: bool) -> dict[str, Any]:
     sides = (30, 60, 100) if quick else (100, 300, 1000)
     n_queries = 100 if quick else 1000
     rng = np.random.default_rng(0)
-    out: dict[str, Any] = {"protocol": "uniform random start/goal nodes, 4-connected lattice"}
+    import os
+
+    out: dict[str, Any] = {
+        "protocol": "uniform random start/goal nodes, 4-connected lattice",
+        "load_before": round(os.getloadavg()[0], 2),
+    }
     for side in sides:
         n = side * side
         t0 = time.perf_counter()
@@ -92,8 +98,9 @@ def run_planner(quick: bool) -> dict[str, Any]:
             t0 = time.perf_counter()
             planner.plan(m, q[0, :2], q[0, 2:])  # compiles and builds the CSR graph
             row[f"{name}_first_call_s"] = round(time.perf_counter() - t0, 3)
-            mean, p95, cost = _time_queries(planner, m, q)
+            mean, p95, cost, median = _time_queries(planner, m, q)
             row[f"{name}_query_ms"] = round(mean, 4)
+            row[f"{name}_query_median_ms"] = round(median, 4)
             row[f"{name}_query_p95_ms"] = round(p95, 4)
             row[f"{name}_search_ms"] = round(
                 _time_searches(planner, m, q, side, heuristic=name == "astar"), 4
@@ -118,14 +125,23 @@ def run_planner(quick: bool) -> dict[str, Any]:
     t0 = time.perf_counter()
     g = dense_astar.graph(baseline_m)
     build_s = time.perf_counter() - t0
-    mean, p95, _ = _time_queries(dense_astar, baseline_m, baseline_q)
+    mean, p95, _, median = _time_queries(dense_astar, baseline_m, baseline_q)
+    # where the time goes: the same graph and queries without the shortcut's walks
+    bare = get_planner("astar", dataclasses.replace(dense, shortcut=False))
+    bare.plan(baseline_m, baseline_q[0, :2], baseline_q[0, 2:])
+    b_mean, b_p95, _, b_median = _time_queries(bare, baseline_m, baseline_q)
     out["default_rules"] = {
         "nodes": baseline_side * baseline_side,
         "edges": int(len(g.indices) // 2),
         "graph_build_s": round(build_s, 3),
         "astar_query_ms": round(mean, 4),
+        "astar_query_median_ms": round(median, 4),
         "astar_query_p95_ms": round(p95, 4),
-        "note": "ground-support links (3 cells) and the shortcut on; clearance 0",
+        "no_shortcut_query_ms": round(b_mean, 4),
+        "no_shortcut_query_median_ms": round(b_median, 4),
+        "no_shortcut_query_p95_ms": round(b_p95, 4),
+        "note": "ground-support links (3 cells) and the shortcut on; clearance 0; "
+        "no_shortcut_*: the same graph and queries, the node path as planned",
     }
     # networkx on the 10 000 lattice (or the smallest in quick mode), same queries
     nx_planner = get_planner("networkx", params)
@@ -134,14 +150,15 @@ def run_planner(quick: bool) -> dict[str, Any]:
     sub = baseline_q[:nq]
     nx_planner.plan(baseline_m, sub[0, :2], sub[0, 2:])
     astar.plan(baseline_m, sub[0, :2], sub[0, 2:])
-    nx_mean, _, nx_cost = _time_queries(nx_planner, baseline_m, sub)
-    a_mean, _, a_cost = _time_queries(astar, baseline_m, sub)
+    nx_mean, _, nx_cost, _ = _time_queries(nx_planner, baseline_m, sub)
+    a_mean, _, a_cost, _ = _time_queries(astar, baseline_m, sub)
     out["networkx_query_ms"] = round(nx_mean, 3)
     out["networkx_nodes"] = baseline_side * baseline_side
     out["networkx_queries"] = nq
     out["astar_same_queries_ms"] = round(a_mean, 4)
     out["speedup_vs_networkx"] = round(nx_mean / a_mean, 1)
     out["same_costs_as_networkx"] = bool(abs(nx_cost - a_cost) < 1e-6 * max(1.0, a_cost))
+    out["load_after"] = round(os.getloadavg()[0], 2)
     out["targets"] = {"query_ms": "<= nav2_route_ms", "speedup_vs_networkx": ">= 10"}
     out["note"] = (
         "query_ms: the whole Planner.plan call (pose parsing, KD-tree snapping, search, "

@@ -74,19 +74,23 @@ RIM_MIN_SPREAD = 0.15
 # the floor 5 m away, 0.2 m above the sensor, is decided)
 SIDE_MIN_INPUTS = 5.0
 SIDE_DECIDED = 0.02
-# Step 2 (sided winners): a SIDED node does not win an input farther off its plane than
-# (V_thv / 2) · sin θ_nor. The nodes of one surface stand about V_thv apart, so the
+# Step 2 (sided winners): a SIDED node does not win an input more than
+# (V_thv / 2) · sin θ_nor *behind* its surface (below a top seen from above, above an
+# underside seen from below). The nodes of one surface stand about V_thv apart, so the
 # inputs a node should learn lie within about V_thv / 2 of it (beyond, the next node of
 # the surface is as near); on a surface through it tilted by at most θ_nor (the angle
 # under which the learner takes two normals for one surface: the ``nor`` edge) they lie
-# within that distance of its plane. An input farther off belongs to another surface:
-# the face under a platform's rim seen edge-on from beside it, where the views decide
-# no side and the rim node, the nearest node, would learn the face (issue 17, bridge)
+# within that distance of its plane. An input farther behind it belongs to another
+# surface: the face under a platform's rim seen edge-on from beside it, where the views
+# decide no side and the rim node, the nearest node, would learn the face (issue 17,
+# bridge). In front of the surface the paper's rule stands: what rises from a floor
+# (a wall's foot, a box) is still learned by the floor nodes beside it, which the
+# planner's obstacle and clearance rules count on
 PLANE_GATE_REACH = 0.5
 
 
 def plane_gate(vigilance: float, cos_nor: float) -> float:
-    """The largest offset (m) of an input from a SIDED node's plane along its normal that
+    """The largest distance (m) behind a SIDED node's plane, along its normal, of an input
     the node may still win: ``PLANE_GATE_REACH`` · ``vigilance`` · sin θ_nor (0.086 m at
     V_thv 0.5 m, θ_nor 20°)."""
     return PLANE_GATE_REACH * vigilance * float(np.sqrt(max(0.0, 1.0 - cos_nor * cos_nor)))

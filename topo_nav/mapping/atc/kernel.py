@@ -82,14 +82,16 @@ def _admissible(
     plane_gate: float,
 ) -> bool:
     """May slot ``s`` learn input q seen from ``origin``? Not when it is SIDED and the
-    input lies more than ``plane_gate`` m off its plane (another surface: the face
-    under a platform's rim seen edge-on, where no side is decided) or is seen from the
-    other side of its surface (``geometry.sensor_side``)."""
+    input lies more than ``plane_gate`` m behind its surface (below a top, above an
+    underside: another surface, as the face under a platform's rim seen edge-on, where
+    no side is decided) or is seen from the other side of its surface
+    (``geometry.sensor_side``)."""
     f = flags[s]
     if (f & S.SIDED) == 0:
         return True
     off = (qx - pos[s, 0]) * nor[s, 0] + (qy - pos[s, 1]) * nor[s, 1] + (qz - pos[s, 2]) * nor[s, 2]
-    if abs(off) > plane_gate:
+    behind = off if (f & S.UNDERSIDE) != 0 else -off
+    if behind > plane_gate:
         return False
     e = sensor_side(
         origin[0], origin[1], origin[2], qx, qy, qz, nor[s, 0], nor[s, 1], nor[s, 2], margin

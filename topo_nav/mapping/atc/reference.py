@@ -197,16 +197,17 @@ class ATCDTReference:
             if sided and self.sided.any():
                 assert o is not None
                 # a SIDED node does not win an input seen from the other side, nor one
-                # farther off its plane than V_thv / 2 · sin θ_nor (another surface)
+                # more than V_thv / 2 · sin θ_nor behind its surface (another surface)
                 seen = self._side(o, np.broadcast_to(v, self.pos.shape), self.nor)
                 other = np.where(self.underside, seen == 1, seen == -1)
-                off = np.abs(
+                off = (
                     -diff[:, 0] * self.nor[:, 0]
                     - diff[:, 1] * self.nor[:, 1]
                     - diff[:, 2] * self.nor[:, 2]
                 )
+                behind = np.where(self.underside, off, -off)
                 gate = 0.5 * self.vigilance * math.sin(math.acos(self.cos_nor))
-                d[self.sided & (other | (off > gate))] = np.inf
+                d[self.sided & (other | (behind > gate))] = np.inf
             s1 = int(np.argmin(d))
             d1 = float(d[s1])
             d[s1] = np.inf

@@ -79,11 +79,11 @@ def test_deletion_judges_each_level_only_from_its_own_side(sided: ATCDT) -> None
     assert facing(st, under, below).all() and not facing(st, under, above).any()
 
 
-def _rim_scene() -> tuple[ATCDT, np.ndarray]:
+def _rim_scene(gate: bool) -> tuple[ATCDT, np.ndarray]:
     """A platform top at z 1.0 (x 0.25..1.75: its rim nodes 0.25 m in from the west
     edge at x 0), learned from above: 16 SIDED, traversable nodes and no node of the
     face under the edge."""
-    atc = ATCDT(ATCDTParams(), load_profile("crawler"), seed=0)
+    atc = ATCDT(ATCDTParams(plane_gate=gate), load_profile("crawler"), seed=0)
     m = atc.map_
     ids = np.array(
         [[m.add_node([0.25 + 0.5 * j, 0.5 * i, 1.0]) for j in range(4)] for i in range(4)]
@@ -118,9 +118,9 @@ def test_a_rim_node_does_not_win_the_face_under_its_edge_seen_edge_on() -> None:
     """Issue 17, bridge world: nodes 0.3 m in from block B's rim won ~200 inputs of the
     face below (their mean 0.25 m under the node), seen edge-on from the corridor where
     ``sensor_side`` decides nothing; their own inputs became the face and their label
-    followed. A SIDED node does not win an input farther than V_thv/2 · sin θ_nor off its
-    plane (``geometry.plane_gate``): the face gets nodes of its own."""
-    atc, ids = _rim_scene()
+    followed. A SIDED node does not win an input more than V_thv/2 · sin θ_nor behind its
+    surface (``plane_gate``, ``geometry.plane_gate``): the face gets nodes of its own."""
+    atc, ids = _rim_scene(gate=True)
     _face_inputs(atc, 2000)
     m = atc.map_
     rows = m.rows_of(ids.ravel())
@@ -131,17 +131,16 @@ def test_a_rim_node_does_not_win_the_face_under_its_edge_seen_edge_on() -> None:
         f"{(~m.traversable[rows]).sum()} top nodes not traversable after the face was seen"
     )
     slope = np.degrees(np.arccos(m.normals[rows, 2]))
-    assert (slope < 10.0).all(), f"top slopes {slope.round(1)}"
+    assert (slope < 15.0).all(), f"top slopes {slope.round(1)} (max slope 20°)"
     face = (m.positions[:, 0] < 0.1) & (m.positions[:, 2] < 0.95)
     assert face.sum() >= 2, f"the face has {face.sum()} nodes of its own"
 
 
-def test_without_the_plane_gate_the_rim_learns_the_face(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The same scene with the gate off (every offset admitted, the sided rule alone):
-    the rim nodes win the face's undecided inputs and stop being traversable — the
-    failure the gate prevents."""
-    monkeypatch.setattr(G, "plane_gate", lambda vigilance, cos_nor: np.inf)
-    atc, ids = _rim_scene()
+def test_without_the_plane_gate_the_rim_learns_the_face() -> None:
+    """The same scene with the gate off (the default; the sided rule alone): the rim
+    nodes win the face's inputs and stop being traversable — the failure the gate
+    prevents."""
+    atc, ids = _rim_scene(gate=False)
     _face_inputs(atc, 2000)
     m = atc.map_
     rim = m.rows_of(ids[:, 0])

@@ -27,6 +27,7 @@ def _reference_for(atc: ATCDT) -> ATCDTReference:
         edge_age_win_fraction=atc.params.edge_age_win_fraction,
         normal_min_points=atc.params.normal_min_points,
         sided_winners=atc.params.sided_winners,
+        plane_gate=atc.params.plane_gate,
     )
 
 
@@ -90,12 +91,14 @@ def test_same_map_as_reference_on_a_fixed_seed(
         assert above.sum() > 10 and not atc.map_.traversable[above].any()
 
 
-@pytest.mark.parametrize("sided", [True, False])
-def test_same_map_as_reference_on_a_deck_seen_from_both_sides(sided: bool) -> None:
-    """The sided winners and the side evidence, compiled and in numpy, on a deck thinner
-    than V_thv learned from above and then from below."""
+@pytest.mark.parametrize(("sided", "gate"), [(True, False), (True, True), (False, False)])
+def test_same_map_as_reference_on_a_deck_seen_from_both_sides(sided: bool, gate: bool) -> None:
+    """The sided winners (with and without the plane gate) and the side evidence,
+    compiled and in numpy, on a deck thinner than V_thv learned from above and then from
+    below."""
     robot = load_profile("crawler")
-    atc = ATCDT(ATCDTParams(samples_per_frame=1500, sided_winners=sided), robot, seed=3)
+    params = ATCDTParams(samples_per_frame=1500, sided_winners=sided, plane_gate=gate)
+    atc = ATCDT(params, robot, seed=3)
     ref = _reference_for(atc)
     for frame in deck_frames(3, n_frames=6, n_points=2000):
         idx = atc.sample_indices(len(frame))
@@ -144,4 +147,5 @@ _KW = (
     "edge_age_win_fraction",
     "normal_min_points",
     "sided_winners",
+    "plane_gate",
 )

@@ -51,6 +51,13 @@ class ATCDTParams:
             its surface when the input is seen from the other side (default True): the
             top and the underside of a deck thinner than V_thv are two surfaces and
             must not average into one node between them. False is the paper's rule.
+        plane_gate: with ``sided_winners``, Step 2 also passes over a SIDED node when
+            the input lies more than (V_thv/2)·sin θ_nor behind its surface (below a
+            top, above an underside; ``geometry.plane_gate``; default False: off). It
+            keeps a rim node seen edge-on from learning the face under its edge
+            (issue 17, bridge world), but on the DIABLO demo's sparse, noisy map it
+            splits floor nodes whose normals are a few degrees off and changes the
+            route (``docs/algorithms/levels.md`` §3), so it is not the default yet.
         footprint_samples: inputs per frame placed on the ground under the robot's
             footprint (a grid over its rectangle in the base plane; default 16, 0 =
             none): the ground the robot stands on supports it, even where the sensor
@@ -69,6 +76,7 @@ class ATCDTParams:
     edge_age_win_fraction: float = 0.2
     normal_min_points: int = 5
     sided_winners: bool = True
+    plane_gate: bool = False
     footprint_samples: int = 16
 
     def __post_init__(self) -> None:

@@ -213,7 +213,7 @@ class ATCDT:
             touched,
             np.ascontiguousarray(o, dtype=np.float64),
             G.UNDERSIDE_MARGIN,
-            G.plane_gate(self.vigilance_, self.cos_nor),
+            G.plane_gate(self.vigilance_, self.cos_nor) if self.params.plane_gate else np.inf,
             bool(self.params.sided_winners),
         )
         self.touched_ = touched[:n_t].copy()

@@ -42,7 +42,7 @@ class ATCDTReference:
     Args mirror ``ATCDT``'s resolved constants: ``vigilance`` (m), learning-rate
     divisors, ``edge_age_reset``, ``cos_nor``, ``max_step`` (m), ``max_slope`` (rad),
     ``contour_gap`` (rad), ``max_degree``, ``min_edge_age_threshold``, ``edge_age_win_fraction``,
-    ``normal_min_points``, ``sided_winners``.
+    ``normal_min_points``, ``sided_winners``, ``plane_gate``.
     """
 
     def __init__(
@@ -61,6 +61,7 @@ class ATCDTReference:
         edge_age_win_fraction: float = 0.2,
         normal_min_points: int = 5,
         sided_winners: bool = True,
+        plane_gate: bool = False,
     ) -> None:
         self.vigilance = vigilance
         self.winner_divisor = winner_divisor
@@ -75,6 +76,7 @@ class ATCDTReference:
         self.edge_age_win_fraction = edge_age_win_fraction
         self.normal_min_points = normal_min_points
         self.sided_winners = sided_winners
+        self.plane_gate = plane_gate
         self.pos = np.zeros((0, 3))
         self.nor = np.zeros((0, 3))
         self.wins = np.zeros(0)
@@ -207,7 +209,9 @@ class ATCDTReference:
                 )
                 behind = np.where(self.underside, off, -off)
                 gate = 0.5 * self.vigilance * math.sin(math.acos(self.cos_nor))
-                d[self.sided & (other | (behind > gate))] = np.inf
+                if self.plane_gate:
+                    other = other | (behind > gate)
+                d[self.sided & other] = np.inf
             s1 = int(np.argmin(d))
             d1 = float(d[s1])
             d[s1] = np.inf

@@ -74,7 +74,8 @@ RIM_MIN_SPREAD = 0.15
 # the floor 5 m away, 0.2 m above the sensor, is decided)
 SIDE_MIN_INPUTS = 5.0
 SIDE_DECIDED = 0.02
-# Step 2 (sided winners): a SIDED node does not win an input more than
+# Step 2 (sided winners, with the opt-in ``atc_dt.plane_gate``; off by default, see
+# docs/algorithms/levels.md §3): a SIDED node does not win an input more than
 # (V_thv / 2) · sin θ_nor *behind* its surface (below a top seen from above, above an
 # underside seen from below). The nodes of one surface stand about V_thv apart, so the
 # inputs a node should learn lie within about V_thv / 2 of it (beyond, the next node of

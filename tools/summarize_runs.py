@@ -1,9 +1,12 @@
-"""Markdown table of a path-length sweep from its per-run log (written as runs end):
+"""Markdown tables of a path-length sweep from its per-run logs (written as runs end):
 
     .venv/bin/python tools/summarize_runs.py out/random/obstacle-removal.runs.jsonl [--png]
+    .venv/bin/python tools/summarize_runs.py --merge a.runs.jsonl b.runs.jsonl [--png]
 
-Only worlds every condition has finished are counted (a sweep stopped mid-world),
-and the failures are listed with their reasons. ``--png`` also writes the efficiency
+Without ``--merge`` each log is one sweep; with it, the logs are pieces of one sweep
+(``--first-world``, or conditions run apart) and are summed as one. Two tables: every
+condition over all the worlds it finished, then only the worlds every condition
+finished (paired), with the failures and their reasons. ``--png`` also writes the efficiency
 figure next to the log (``<log>.png``; random layouts only: the worlds are generated
 again from their names, the log keeps no trajectories).
 """
@@ -25,13 +28,19 @@ from topo_nav.apps.experiments.path_summary import (
 )
 
 
-def main(paths: list[str], png: bool) -> None:
-    for path in paths:
-        results = complete_worlds(results_from_log(path))
-        n = min(len(r) for r in results.values())
-        print(f"{path}: {n} worlds\n")
+def main(paths: list[str], png: bool, merge: bool) -> None:
+    for group in [paths] if merge else [[p] for p in paths]:
+        name = " + ".join(group)
+        every = results_from_log(*group)
+        counts = ", ".join(f"{c} {len(rs)}" for c, rs in every.items())
+        print(f"{name}: every condition over the worlds it finished ({counts})\n")
+        print(markdown_table(every))
+        print()
         if png:
-            figure(Path(path), results)
+            figure(Path(group[0]), every)
+        results = complete_worlds(every)
+        n = min(len(r) for r in results.values())
+        print(f"{name}: the {n} worlds every condition finished\n")
         print(markdown_table(results))
         print()
         for cond, rs in results.items():
@@ -47,7 +56,7 @@ def main(paths: list[str], png: bool) -> None:
 
 def figure(path: Path, results: dict[str, list[RunResult]]) -> None:
     """The efficiency figure of a random-layout sweep, from its log."""
-    first = next(iter(results.values()))
+    first = max(results.values(), key=len)
     worlds = []
     for r in first:  # world names are random-<experiment>-<seed>-<index>
         experiment, seed, index = r.world.removeprefix("random-").rsplit("-", 2)
@@ -64,4 +73,5 @@ def figure(path: Path, results: dict[str, list[RunResult]]) -> None:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    main([a for a in args if a != "--png"], "--png" in args)
+    flags = {"--png", "--merge"}
+    main([a for a in args if a not in flags], "--png" in args, "--merge" in args)

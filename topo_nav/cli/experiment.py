@@ -71,6 +71,14 @@ def experiment(
             "instead of the shipped world.",
         ),
     ] = None,
+    first_world: Annotated[
+        int,
+        typer.Option(
+            min=0,
+            help="With --random: index of the first generated world (runs worlds "
+            "K .. K+N-1, seeds as in the whole sweep), to run a sweep in pieces.",
+        ),
+    ] = 0,
     g_max_floor: Annotated[
         bool,
         typer.Option(help="Keep the floor under ATC-DT's edge-age threshold g_max."),
@@ -106,6 +114,7 @@ def experiment(
             conditions=chosen,
             sensor_pitch_deg=sensor_pitch,
             random=random,
+            first_world=first_world,
             g_max_floor=g_max_floor,
             progress=progress,
         )

@@ -74,11 +74,11 @@ def test_spread_and_paired_reduction() -> None:
     assert spread([])["mean"] is None
 
     class R:
-        def __init__(self, ok: bool, length: float) -> None:
-            self.success, self.path_length = ok, length
+        def __init__(self, run: int, ok: bool, length: float) -> None:
+            self.run, self.success, self.path_length = run, ok, length
 
-    base = [R(True, 10.0), R(True, 8.0), R(False, math.nan)]
-    other = [R(True, 7.0), R(False, math.nan), R(True, 5.0)]
+    base = [R(0, True, 10.0), R(1, True, 8.0), R(2, False, math.nan)]
+    other = [R(0, True, 7.0), R(1, False, math.nan), R(2, True, 5.0)]
     red = paired_reduction(base, other)  # type: ignore[arg-type]
     assert red is not None and red["pairs"] == 1 and red["median"] == pytest.approx(30.0)
 
@@ -98,3 +98,89 @@ def test_no_g_max_floor_is_the_formula_alone() -> None:
     off = without_g_max_floor(base)
     assert (off.atc_dt.min_edge_age_threshold, off.atc_dt.edge_age_win_fraction) == (0.0, 0.0)
     assert off.replace(atc_dt=base.atc_dt) == base, "nothing else changes"
+
+
+def test_first_world_runs_a_sweep_in_pieces() -> None:
+    """Worlds K .. K+N-1 with run index = world index: the pieces are the whole sweep's."""
+    from topo_nav.apps.experiments.path_length import default_config, sweep_worlds
+
+    config = default_config()
+    whole, whole_layouts, _ = sweep_worlds(
+        "layout-change", ExperimentOptions(random=5, seed=2), config
+    )
+    idx, layouts, worlds = sweep_worlds(
+        "layout-change", ExperimentOptions(random=2, first_world=3, seed=2), config
+    )
+    assert idx == [3, 4] and whole == [0, 1, 2, 3, 4], f"run indices {idx}, whole {whole}"
+    assert [w.name for w in worlds] == ["random-layout-change-2-3", "random-layout-change-2-4"]
+    assert [lay.describe() for lay in layouts] == [lay.describe() for lay in whole_layouts[3:]], (
+        "a piece's worlds differ from the same worlds of the whole sweep"
+    )
+    with pytest.raises(ConfigError, match="first_world needs random"):
+        ExperimentOptions(first_world=3)
+    with pytest.raises(ConfigError, match="first_world must be >= 0"):
+        ExperimentOptions(random=2, first_world=-1)
+
+
+def _log_row(cond: str, run: int, ok: bool, eff: float, world: str = "") -> str:
+    import json
+
+    return json.dumps(
+        {
+            "condition": cond,
+            "run": run,
+            "world": world or f"random-obstacle-removal-0-{run}",
+            "seed": 7,
+            "success": ok,
+            "collided": not ok,
+            "reason": "all goals reached" if ok else "task 0: collided with 'crate'",
+            "path_length": 2.0 * eff,
+            "task_lengths": [1.0, 2.0 * eff],
+            "optimal_lengths": [1.0, 2.0],
+            "efficiency": eff,
+            "replans": 1,
+            "sim_time_s": 1.0,
+            "wall_time_s": 1.0,
+            "final_nodes": 10,
+            "deleted_nodes": {},
+        }
+    )
+
+
+def test_logs_of_a_sweep_in_pieces_are_summed_by_world(tmp_path: Path) -> None:
+    from topo_nav.apps.experiments.path_summary import (
+        complete_worlds,
+        markdown_table,
+        results_from_log,
+    )
+
+    a, b = tmp_path / "a.runs.jsonl", tmp_path / "b.runs.jsonl"
+    # piece a: worlds 0-1 both conditions; piece b: worlds 2-3 visibility only, world 1
+    # again (a rerun: the later line counts)
+    a.write_text(
+        "\n".join([_log_row("visibility", 0, True, 1.0), _log_row("none", 0, True, 1.5)])
+        + "\n"
+        + "\n".join([_log_row("visibility", 1, False, 9.0), _log_row("none", 1, True, 1.2)])
+    )
+    b.write_text(
+        "\n".join(
+            [
+                _log_row("visibility", 3, True, 1.3),
+                _log_row("visibility", 2, True, 1.1),
+                _log_row("visibility", 1, True, 1.2),
+            ]
+        )
+    )
+    every = results_from_log(a, b)
+    assert [r.run for r in every["visibility"]] == [0, 1, 2, 3], "ordered by run, once each"
+    assert all(r.success for r in every["visibility"]), "world 1's rerun replaces its failure"
+    both = complete_worlds(every)
+    assert [r.run for r in both["visibility"]] == [0, 1] == [r.run for r in both["none"]]
+    table = markdown_table(every)
+    vis = next(line for line in table.splitlines() if line.startswith("| `visibility`"))
+    # efficiencies 1.0, 1.2, 1.1, 1.3: median 1.15, quartiles 1.075 and 1.225
+    assert "| 4 | 4/4 (100 %) | 0 | 1.150 | 1.075–1.225 | 1.000–1.300 |" in vis, vis
+    c = tmp_path / "c.runs.jsonl"
+    c.write_text(_log_row("none", 0, True, 1.0, world="random-layout-change-0-0"))
+    with pytest.raises(ConfigError, match="logs of different sweeps"):
+        results_from_log(a, c)

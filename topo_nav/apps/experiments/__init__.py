@@ -47,6 +47,10 @@ class ExperimentOptions:
         random: path-length experiments: run on this many generated layouts
             (``layouts.generate``, world r of ``seed`` for run r, one run each) instead
             of ``runs`` runs on ``world`` (``None``: the shipped world).
+        first_world: with ``random``, the index of the first generated world: the sweep
+            runs worlds ``first_world … first_world + random − 1`` (run r = world r, seed
+            sequence (seed, r)), so a 50-world sweep can run in pieces whose per-run logs
+            add up to the whole one.
         g_max_floor: ``False`` drops the floor under ATC-DT's edge-age threshold
             (IEEE Access Eq. 9–10 alone, the paper's rule).
         progress: hears of every finished run (``done`` = runs finished of all the
@@ -64,6 +68,7 @@ class ExperimentOptions:
     conditions: tuple[str, ...] | None = None
     sensor_pitch_deg: float | None = None
     random: int | None = None
+    first_world: int = 0
     g_max_floor: bool = True
     progress: Progress | None = None
 
@@ -72,6 +77,10 @@ class ExperimentOptions:
             raise ConfigError(f"runs must be >= 1, got {self.runs}")
         if self.random is not None and self.random < 1:
             raise ConfigError(f"random must be >= 1 worlds, got {self.random}")
+        if self.first_world < 0:
+            raise ConfigError(f"first_world must be >= 0, got {self.first_world}")
+        if self.first_world and self.random is None:
+            raise ConfigError("first_world needs random (it indexes the generated worlds)")
 
 
 def get_experiment(name: str) -> Callable[[ExperimentOptions], dict[str, Any]]:

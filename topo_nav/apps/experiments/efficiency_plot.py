@@ -22,7 +22,9 @@ WORLDS_SHOWN = 3
 def plot_efficiency(
     path: Path, worlds: list[Any], results: dict[str, list[Any]], doc: dict[str, Any]
 ) -> None:
-    """Write the PNG (see the module docstring); failed runs are marked with an X."""
+    """Write the PNG (see the module docstring); failed runs are marked with an X.
+    ``worlds`` are those of the longest condition's runs; a condition that did not run
+    world i (a sweep summed from pieces) is left out of its panel."""
     plt = pyplot()
     conds = list(results)
     shown = min(WORLDS_SHOWN, len(worlds))
@@ -48,8 +50,10 @@ def plot_efficiency(
     for i in range(shown):
         ax = axes[0][1 + i]
         draw_world(ax, worlds[i], marks=False)
-        for c in conds:
-            r = results[c][i]
+        runs = {c: next((r for r in results[c] if r.world == worlds[i].name), None) for c in conds}
+        for c, r in runs.items():
+            if r is None:
+                continue
             t = r.trajectory
             if len(t) == 0:  # summed from a run log: no trajectories kept
                 continue
@@ -58,7 +62,7 @@ def plot_efficiency(
             if not r.success:
                 ax.plot(t[-1, 0], t[-1, 1], "X", color="red", ms=10, mec="black")
         draw_marks(ax, worlds[i])
-        opt = results[conds[0]][i].optimal
+        opt = next(r for r in runs.values() if r is not None).optimal
         ax.set_title(
             f"{worlds[i].name}: {worlds[i].description}\noptimal return "
             + (f"{opt[-1]:.2f} m" if len(opt) == len(worlds[i].tasks) else "n/a"),

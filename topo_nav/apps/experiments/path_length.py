@@ -237,6 +237,41 @@ def without_g_max_floor(config: Config) -> Config:
     return config.replace(atc_dt=atc)
 
 
+def sweep_worlds(
+    name: str, options: ExperimentOptions, config: Config
+) -> tuple[list[int], list[Any], list[Any]]:
+    """The runs of a sweep: run indices (each the seed sequence's second number), the
+    generated layouts (empty on a named world) and the worlds. With ``options.random`` =
+    N, worlds ``first_world … first_world + N − 1`` of ``layouts.generate``; else
+    ``options.runs`` runs on the named world.
+
+    Raises:
+        ConfigError: ``--random`` together with ``--world``.
+    """
+    from topo_nav.core.errors import ConfigError
+    from topo_nav.sim import load_world
+
+    if options.random is None:
+        return list(range(options.runs)), [], [load_world(options.world or name)] * options.runs
+    if options.world is not None:
+        raise ConfigError("--random generates its worlds: do not give --world too")
+    from topo_nav.apps.experiments.layouts import generate
+
+    base = pitched(load_world(name).load_profile(), 0.0)
+    pp = config.planner
+    clearance = (
+        pp.clearance
+        if pp.clearance is not None
+        else (0.5 * base.footprint.width + pp.clearance_margin)
+    )
+    indices = list(range(options.first_world, options.first_world + options.random))
+    layouts = [
+        generate(name, options.seed, r, profile=base, clearance=clearance)  # type: ignore[arg-type]
+        for r in indices
+    ]
+    return indices, layouts, [lay.world for lay in layouts]
+
+
 def run_experiment(name: str, options: ExperimentOptions) -> dict[str, Any]:
     """Run every condition of experiment ``name`` and write its outputs: on the world of
     ``options.world`` (default: the shipped world of the name), ``options.runs`` runs
@@ -244,7 +279,6 @@ def run_experiment(name: str, options: ExperimentOptions) -> dict[str, Any]:
     from topo_nav.apps.experiments.path_summary import document
     from topo_nav.core.atomic import write_text_atomic
     from topo_nav.core.errors import ConfigError
-    from topo_nav.sim import load_world
     from topo_nav.viz import make_viz
 
     config = load_config(options.config) if options.config else default_config()
@@ -257,26 +291,7 @@ def run_experiment(name: str, options: ExperimentOptions) -> dict[str, Any]:
     unknown = [c for c in conditions if c not in CONDITIONS]
     if unknown:
         raise ConfigError(f"unknown condition {unknown[0]!r} (known: {', '.join(CONDITIONS)})")
-    layouts: list[Any] = []
-    if options.random is not None:
-        if options.world is not None:
-            raise ConfigError("--random generates its worlds: do not give --world too")
-        from topo_nav.apps.experiments.layouts import generate
-
-        base = pitched(load_world(name).load_profile(), 0.0)
-        pp = config.planner
-        clearance = (
-            pp.clearance
-            if pp.clearance is not None
-            else (0.5 * base.footprint.width + pp.clearance_margin)
-        )
-        layouts = [
-            generate(name, options.seed, r, profile=base, clearance=clearance)  # type: ignore[arg-type]
-            for r in range(options.random)
-        ]
-        worlds = [lay.world for lay in layouts]
-    else:
-        worlds = [load_world(options.world or name)] * options.runs
+    indices, layouts, worlds = sweep_worlds(name, options, config)
     robot = pitched(worlds[0].load_profile(), pitch)
     if options.save_maps is not None:
         options.save_maps.mkdir(parents=True, exist_ok=True)
@@ -292,7 +307,7 @@ def run_experiment(name: str, options: ExperimentOptions) -> dict[str, Any]:
         results[cond] = []
     with make_viz(options.rrd, f"topo-nav-{name}", required=options.rrd is not None) as viz:
         # world by world, every condition on it: a sweep stopped early is still paired
-        for r, world in enumerate(worlds):
+        for r, world in zip(indices, worlds, strict=True):
             for cond in conditions:
                 maps = options.save_maps
                 res = run_once(
@@ -323,7 +338,7 @@ def run_experiment(name: str, options: ExperimentOptions) -> dict[str, Any]:
                         ProgressStep(
                             done=done,
                             total=total,
-                            note=f"{name} {cond} {world.name} run {r + 1}/{len(worlds)}: "
+                            note=f"{name} {cond} {world.name} run {r + 1}/{indices[-1] + 1}: "
                             f"{figure}, {res.replans} replans, {res.sim_time:.0f} s "
                             f"simulated, {res.wall_time:.0f} s wall",
                         )

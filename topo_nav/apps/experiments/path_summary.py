@@ -26,16 +26,20 @@ TARGETS = {"obstacle-removal": 21.0, "layout-change": 15.0}
 
 
 def spread(values: Sequence[float], *, worst: str = "max") -> dict[str, Any]:
-    """``mean``, ``median``, ``var`` (sample, ddof = 1), ``min``, ``max`` and ``worst``
-    (the ``max`` or the ``min``) of ``values``, all ``None`` when there are none."""
+    """``mean``, ``median``, ``var`` (sample, ddof = 1), ``q1`` and ``q3`` (quartiles,
+    numpy's linear interpolation), ``min``, ``max`` and ``worst`` (the ``max`` or the
+    ``min``) of ``values``, all ``None`` when there are none."""
     arr = np.asarray([v for v in values if math.isfinite(v)], np.float64)
+    keys = ("n", "mean", "median", "var", "q1", "q3", "min", "max", "worst")
     if len(arr) == 0:
-        return {k: None for k in ("n", "mean", "median", "var", "min", "max", "worst")} | {"n": 0}
+        return {k: None for k in keys} | {"n": 0}
     out: dict[str, Any] = {
         "n": len(arr),
         "mean": float(arr.mean()),
         "median": float(np.median(arr)),
         "var": float(arr.var(ddof=1)) if len(arr) > 1 else 0.0,
+        "q1": float(np.quantile(arr, 0.25)),
+        "q3": float(np.quantile(arr, 0.75)),
         "min": float(arr.min()),
         "max": float(arr.max()),
     }
@@ -76,9 +80,11 @@ def summarize(results: list[RunResult]) -> dict[str, Any]:
 
 
 def paired_reduction(base: list[RunResult], other: list[RunResult]) -> dict[str, Any] | None:
-    """Per run r where both conditions succeeded: 1 − L_other / L_none of the return (%),
-    its mean, median and spread, and the efficiency difference."""
-    pairs = [(a, b) for a, b in zip(base, other, strict=True) if a.success and b.success]
+    """Per run r (paired by run index: the same world and seeds) where both conditions
+    succeeded: 1 − L_other / L_none of the return (%), its mean, median and spread."""
+    by_run = {a.run: a for a in base}
+    pairs = [(by_run[b.run], b) for b in other if b.run in by_run]
+    pairs = [(a, b) for a, b in pairs if a.success and b.success]
     if not pairs:
         return None
     red = [100.0 * (1.0 - b.path_length / a.path_length) for a, b in pairs]
@@ -117,6 +123,7 @@ def document(
         "world": "random" if random else worlds[0].name,
         "world_source": "layouts.generate" if random else worlds[0].source,
         "random_worlds": options.random,
+        "first_world": options.first_world,
         "runs": len(worlds),
         "seed": options.seed,
         "conditions": conds,
@@ -147,55 +154,75 @@ def document(
     }
 
 
-def results_from_log(path: Any) -> dict[str, list[RunResult]]:
-    """The runs of a ``<json>.runs.jsonl`` log (written as each run ends), by condition,
-    as ``RunResult`` without trajectories: a sweep stopped early can still be summed."""
+def results_from_log(*paths: Any) -> dict[str, list[RunResult]]:
+    """The runs of one or more ``<json>.runs.jsonl`` logs (written as each run ends), by
+    condition, ordered by run index, as ``RunResult`` without trajectories: a sweep
+    stopped early, or run in pieces (``--first-world``), can still be summed. A run
+    (condition, run index) logged twice counts once, the later line.
+
+    Raises:
+        ConfigError: the logs mix experiments or seeds (different world names for one
+            run index).
+    """
     import json
     from pathlib import Path
 
     from topo_nav.apps.experiments.path_length import RunResult
+    from topo_nav.core.errors import ConfigError
 
-    out: dict[str, list[RunResult]] = {}
-    for line in Path(path).read_text(encoding="utf-8").splitlines():
-        if not line.strip():
-            continue
-        row = json.loads(line)
-        res = RunResult(
-            condition=row["condition"],
-            run=row["run"],
-            seed=row["seed"],
-            success=row["success"],
-            reason=row["reason"],
-            path_length=float(row["path_length"]) if row["success"] else math.nan,
-            task_lengths=row["task_lengths"],
-            replans=row["replans"],
-            trajectory=np.zeros((0, 3)),
-            sim_time=row["sim_time_s"],
-            wall_time=row["wall_time_s"],
-            nodes=row["final_nodes"],
-            deleted=row["deleted_nodes"],
-            optimal=row["optimal_lengths"],
-            collided=row["collided"],
-            world=row["world"],
-        )
-        out.setdefault(res.condition, []).append(res)
+    runs: dict[tuple[str, int], RunResult] = {}
+    worlds: dict[int, str] = {}
+    for path in paths:
+        for line in Path(path).read_text(encoding="utf-8").splitlines():
+            if not line.strip():
+                continue
+            row = json.loads(line)
+            res = RunResult(
+                condition=row["condition"],
+                run=row["run"],
+                seed=row["seed"],
+                success=row["success"],
+                reason=row["reason"],
+                path_length=float(row["path_length"]) if row["success"] else math.nan,
+                task_lengths=row["task_lengths"],
+                replans=row["replans"],
+                trajectory=np.zeros((0, 3)),
+                sim_time=row["sim_time_s"],
+                wall_time=row["wall_time_s"],
+                nodes=row["final_nodes"],
+                deleted=row["deleted_nodes"],
+                optimal=row["optimal_lengths"],
+                collided=row["collided"],
+                world=row["world"],
+            )
+            if worlds.setdefault(res.run, res.world) != res.world:
+                raise ConfigError(
+                    f"{path}: run {res.run} is world {res.world!r}, another log's is "
+                    f"{worlds[res.run]!r}: logs of different sweeps"
+                )
+            runs[(res.condition, res.run)] = res
+    out: dict[str, list[RunResult]] = {cond: [] for cond, _ in runs}  # as first logged
+    for (cond, _), res in sorted(runs.items(), key=lambda kv: kv[0][1]):
+        out[cond].append(res)
     return out
 
 
 def complete_worlds(results: dict[str, list[RunResult]]) -> dict[str, list[RunResult]]:
-    """Only the runs of worlds every condition has finished (a sweep stops mid-world)."""
-    n = min(len(rs) for rs in results.values())
-    return {c: rs[:n] for c, rs in results.items()}
+    """Only the runs of worlds (run indices) every condition has finished: a sweep stops
+    mid-world, and pieces may have run different conditions."""
+    common = set.intersection(*({r.run for r in rs} for rs in results.values()))
+    return {c: [r for r in rs if r.run in common] for c, rs in results.items()}
 
 
 def markdown_table(results: dict[str, list[RunResult]]) -> str:
     """One row per condition: worlds, success, collisions, the return's driven / optimal
-    (mean, median, variance, worst), the outbound's median, the return's length and the
-    reductions against ``none`` (of the means, and the median of the paired ones)."""
+    (median, IQR, min–max, mean, variance), the outbound's median, the return's length
+    and the reductions against ``none`` (of the means, and the median of the paired
+    ones, paired by run index)."""
     head = (
-        "| condition | runs | success | collisions | return driven/optimal: mean | median "
-        "| variance | worst | outbound median | return mean (m) | reduction vs `none` "
-        "(means) | paired reduction, median |\n|" + "---|" * 12
+        "| condition | runs | success | collisions | return driven/optimal: median | IQR "
+        "| min–max | mean | variance | outbound median | return mean (m) | reduction vs "
+        "`none` (means) | paired reduction, median |\n|" + "---|" * 13
     )
     rows = [head]
     base = summarize(results["none"]) if "none" in results else None
@@ -216,8 +243,9 @@ def markdown_table(results: dict[str, list[RunResult]]) -> str:
         rows.append(
             f"| `{cond}` | {len(rs)} | {s['success']}/{len(rs)} "
             f"({100.0 * s['success'] / len(rs):.0f} %) "
-            f"| {s['collisions']} | {f(e['mean'])} | {f(e['median'])} | {f(e['var'], '.4f')} "
-            f"| {f(e['worst'])} | {f(s['outbound_efficiency']['median'])} | {f(mean, '.2f')} "
+            f"| {s['collisions']} | {f(e['median'])} | {f(e['q1'])}–{f(e['q3'])} "
+            f"| {f(e['min'])}–{f(e['max'])} | {f(e['mean'])} | {f(e['var'], '.4f')} "
+            f"| {f(s['outbound_efficiency']['median'])} | {f(mean, '.2f')} "
             f"| {f(red, '.1f')} % | {f(paired['median'] if paired else None, '.1f')} % |"
         )  # fmt: skip
     return "\n".join(rows)

@@ -102,3 +102,40 @@ def test_a_reused_slot_starts_from_zero() -> None:
     assert deleter.log_odds_of(m)[0] == 0.0
     deleter.apply(m, scan([wall(12.0)], seed=9, stamp=9))
     assert new in m and deleter.log_odds_of(m)[0] == pytest.approx(P.log_odds_miss)
+
+
+def test_a_node_floating_above_the_floor_is_deleted() -> None:
+    """A level node more than a step (the robot's ``max_step_height``) above the floor
+    whose returns lie beneath it is a miss, not a hit: a removed crate's foot nodes
+    stayed 4-19 cm up, were counted as hits of the floor and read as a step up by the
+    planner, which closed a corridor (random-obstacle-removal-0-2). A node within a step
+    of the floor, and the floor itself, stay hits."""
+    from tests.mapping.deletion.scenes import _SHIPPED as PITCHED  # the floor in view
+
+    floating, low, floor = (3.5, 1.0, 0.07), (3.5, -1.0, 0.03), (3.5, 0.0, 0.0)
+    m, ids = node_map([(floating, UP), (low, UP), (floor, UP)])
+    deleter = VisibilityDeleter(P, PITCHED)
+    ev = _evidence(m, scan([wall(12.0)], seed=5, robot=PITCHED), deleter)
+    assert ev == [MISS, HIT, HIT], f"floating / within a step / floor: {ev}"
+    # the robot drives up to it: from some ranges no return lands within hit_radius (no
+    # evidence), from none does one land on or above its surface (no hit)
+    for k, x in enumerate(np.linspace(-1.0, 1.5, 12), start=1):
+        deleter.apply(m, scan([wall(12.0)], x=float(x), seed=30 + k, stamp=k, robot=PITCHED))
+    assert ids[0] not in m, "the floating node survived 12 frames of the floor beneath it"
+    assert ids[1] in m and ids[2] in m, "a node within a step of the floor was deleted"
+
+
+def test_a_return_in_front_of_a_node_is_no_floating_miss() -> None:
+    """Seen from the sensor, a return *in front of* a node's surface (something standing
+    just before it) is a hit as before, whichever way its normal points; and a face node
+    is never floated (behind its plane lies the other face of a corner)."""
+    away = (1.0, 0.0, 0.0)
+    # 0.1 m behind the crate's face (x = 3.5), normal towards the robot and away from it
+    m, _ = node_map([((3.6, 0.0, 0.5), FACING_ROBOT), ((3.6, 0.3, 0.5), away)])
+    ev = _evidence(m, scan([crate(4.0)], n_rays=60_000, seed=3))
+    assert ev == [HIT, HIT], f"nodes just behind a seen face: {ev}"
+    # on the crate's side face (y = 1), normal +y, 0.1 m in: the front face's returns lie
+    # behind its plane, as at a corner: still a hit
+    m, _ = node_map([((3.6, 0.9, 0.5), (0.0, 1.0, 0.0))])
+    ev = _evidence(m, scan([crate(4.0)], n_rays=60_000, seed=3))
+    assert ev == [HIT], f"a face node at a corner: {ev}"

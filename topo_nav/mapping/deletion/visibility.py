@@ -5,19 +5,7 @@ Per frame, the scan is binned into a range image in the *sensor* frame (azimuth 
 each bin keeps its nearest return. For every live node within ``evidence_range`` whose
 direction falls inside the field of view, the 3×3 bins around its direction decide:
 
-* **hit**: a return of those bins lies within ``hit_radius`` of the node and, for a
-  level node (|n_z| ≥ ``LEVEL_NZ``), not more than ``float_gap`` (the robot's
-  ``max_step_height``) behind its tangent plane, seen from the sensor;
-* **miss** (floating): a level node, no hit, and some return within ``hit_radius``
-  lies more than ``float_gap`` behind its tangent plane: the surface the rays meet is
-  lower than the node, seen through where it stands (a removed or moved crate's foot
-  nodes, learned from floor and face points 4–19 cm up, stay there flagged
-  traversable: the learner's winner update no longer moves a node with that many
-  wins, the floor returns beneath them counted as hits, and the planner reads them as
-  a step up or a box top, which closed a corridor or a doorway: random-obstacle-removal-0-2,
-  random-layout-change-0-13, -0-4). Only level nodes: the planner reads their height
-  as a step, and behind a face node's plane lie the other face of a corner (tried on
-  faces too, it deleted 3 wall nodes at corners in tests/mapping/deletion/test_worlds.py);
+* **hit**: a return of those bins lies within ``hit_radius`` of the node;
 * **miss**: no hit, every return of those bins lies at least ``miss_margin`` beyond
   the node along its ray (nothing in front of it or on it), and the ray of at least one
   of them crossed the node's tangent plane within ``cross_radius`` of the node and
@@ -48,8 +36,6 @@ from topo_nav.maps import state as S
 
 # evidence codes
 NONE, HIT, MISS = 0, 1, 2
-#: |n_z| from which a node is level (≈ 25° from horizontal): only those can float
-LEVEL_NZ = 0.9
 
 
 @nb.njit(cache=True)
@@ -156,7 +142,6 @@ def node_evidence(
     hit_radius: float,
     miss_margin: float,
     cross_radius: float,
-    float_gap: float,
 ) -> NDArray[np.int8]:
     """(len(slots),) NONE / HIT / MISS for each slot (see the module doc)."""
     out = np.zeros(slots.shape[0], np.int8)
@@ -173,10 +158,7 @@ def node_evidence(
         # n·(h − o): the tangent plane's offset as seen from the sensor
         n0, n1, n2 = st.nor[s, 0], st.nor[s, 1], st.nor[s, 2]
         plane = n0 * d[0] + n1 * d[1] + n2 * d[2]
-        toward = -1.0 if plane > 0.0 else 1.0  # the normal's sign towards the sensor
-        gap = float_gap if abs(n2) >= LEVEL_NZ else np.inf  # only level nodes float
         hit = False
-        behind = False  # a return near the node lies beyond its surface, seen from here
         all_beyond = True  # no return of the 3×3 bins is near or in front of the node
         crossed = False  # some ray went through the node's surface patch
         for de in range(-1, 2):
@@ -191,10 +173,7 @@ def node_evidence(
                 ey = bin_point[b, 1] - st.pos[s, 1]
                 ez = bin_point[b, 2] - st.pos[s, 2]
                 if ex * ex + ey * ey + ez * ez <= hr2:
-                    if toward * (n0 * ex + n1 * ey + n2 * ez) >= -gap:
-                        hit = True
-                    else:
-                        behind = True
+                    hit = True
                 if bin_range[b] <= r + miss_margin:
                     all_beyond = False
                 elif not crossed:
@@ -212,7 +191,7 @@ def node_evidence(
                     )
         if hit:
             out[i] = HIT
-        elif behind or (all_beyond and crossed):
+        elif all_beyond and crossed:
             out[i] = MISS
     return out
 
@@ -320,7 +299,6 @@ class VisibilityDeleter:
             p.hit_radius,
             p.miss_margin,
             p.cross_radius,
-            float(self.robot.max_step_height),
         )
         return slots, ev
 

@@ -337,6 +337,11 @@ def support_over(
     )
 
 
+#: half-length class width (m) of ``grazing_pairs``' searches: most edges are shorter
+#: than 2 × this, each longer class doubles it.
+GRAZE_BIN = 0.25
+
+
 def _band(dz: NDArray[np.float64], body: Embodiment) -> NDArray[np.bool_]:
     """Height differences (obstacle − floor) in the body band: from a step below the
     floor to the body height above it (lower is a drop, higher is overhead)."""
@@ -469,18 +474,32 @@ def grazing_pairs(
     a, b = pos[pairs[:, 0]], pos[pairs[:, 1]]
     mid = 0.5 * (a[:, :2] + b[:, :2])
     half = 0.5 * np.hypot(*(b[:, :2] - a[:, :2]).T)
-    near = cKDTree(mid).sparse_distance_matrix(
-        cKDTree(obstacle_pos[:, :2]), clearance + float(half.max()), output_type="ndarray"
-    )
-    e, o = near["i"], near["j"]
-    if len(e) == 0:
-        return hit_any
-    pa, q = a[e, :2], obstacle_pos[o, :2]
-    ab = b[e, :2] - pa
-    t = np.einsum("ij,ij->i", q - pa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
-    d = np.hypot(*(q - (pa + np.clip(t, 0.0, 1.0)[:, None] * ab)).T)
-    dz = obstacle_pos[o, 2] - np.minimum(a[e, 2], b[e, 2])
-    hit_any[np.unique(e[(d < clearance) & _band(dz, body)])] = True
+    obstacles = cKDTree(obstacle_pos[:, :2])
+    # an edge grazes a point only if its midpoint lies within clearance + its half length
+    # of it; one search radius for all (the longest edge's) made every obstacle point
+    # pair with every edge metres around it (a shortcut or ground link is metres long,
+    # most edges a few decimetres). Edges are searched in classes of half length up to
+    # GRAZE_BIN · 2^k, each with its own radius: the same pairs are tested, far fewer
+    # of the others.
+    top = float(half.max())
+    hi, lo = GRAZE_BIN, -1.0
+    while lo < top:
+        sel = np.flatnonzero((half > lo) & (half <= hi))
+        lo, hi = hi, 2.0 * hi
+        if len(sel) == 0:
+            continue
+        near = cKDTree(mid[sel]).sparse_distance_matrix(
+            obstacles, clearance + float(half[sel].max()), output_type="ndarray"
+        )
+        if len(near) == 0:
+            continue
+        e, o = sel[near["i"]], near["j"]
+        pa, q = a[e, :2], obstacle_pos[o, :2]
+        ab = b[e, :2] - pa
+        t = np.einsum("ij,ij->i", q - pa, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+        d = np.hypot(*(q - (pa + np.clip(t, 0.0, 1.0)[:, None] * ab)).T)
+        dz = obstacle_pos[o, 2] - np.minimum(a[e, 2], b[e, 2])
+        hit_any[np.unique(e[(d < clearance) & _band(dz, body)])] = True
     return hit_any
 
 

@@ -202,3 +202,43 @@ def test_support_points_gather_as_boolean_masks_do() -> None:
     assert np.array_equal(gnor, np.vstack([nor[c], up])), "ground normals"
     assert np.array_equal(opos, np.vstack([pos[o], pos[e]])), "obstacle positions"
     assert np.array_equal(odrop, np.concatenate([drop[o], np.zeros(int(e.sum()), bool)]))
+
+
+def _grazing_brute(pos, pairs, obstacle_pos, clearance, body) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Every edge against every obstacle point: the segment's xy distance and the band."""
+    out = np.zeros(len(pairs), bool)
+    for k, (u, v) in enumerate(pairs):
+        a, b = pos[u], pos[v]
+        ab = b[:2] - a[:2]
+        for q in obstacle_pos:
+            t = np.clip(np.dot(q[:2] - a[:2], ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
+            d = np.hypot(*(q[:2] - (a[:2] + t * ab)))
+            dz = q[2] - min(a[2], b[2])
+            if d < clearance and -body.max_step_height <= dz <= body.height:
+                out[k] = True
+                break
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_grazing_pairs_equals_every_edge_against_every_point(seed: int) -> None:
+    """``grazing_pairs`` searches edges in classes of half length; short lattice edges,
+    long shortcut-like links and points at every height give the brute force's answer."""
+    from topo_nav.planners import Embodiment
+    from topo_nav.planners.graph_rules import grazing_pairs
+
+    rng = np.random.default_rng(seed)
+    n = 400
+    pos = np.column_stack([rng.uniform(0.0, 8.0, (n, 2)), rng.uniform(-0.1, 0.1, n)])
+    tree = cKDTree(pos[:, :2])
+    short = np.array(sorted(tree.query_pairs(0.45)), dtype=np.int64).reshape(-1, 2)
+    long = np.sort(rng.integers(0, n, (60, 2)), axis=1)
+    pairs = np.unique(np.vstack([short, long[long[:, 0] != long[:, 1]]]), axis=0)
+    obstacles = np.column_stack([rng.uniform(0.0, 8.0, (80, 2)), rng.uniform(-0.3, 1.5, 80)])
+    body = Embodiment(half_width=0.25, max_step_height=0.05, height=0.8)
+    got = grazing_pairs(pos, pairs, obstacles, 0.3, body)
+    want = _grazing_brute(pos, pairs, obstacles, 0.3, body)
+    assert np.array_equal(got, want), (
+        f"seed {seed}: {np.count_nonzero(got != want)} of {len(pairs)} edges differ "
+        f"(brute force {np.count_nonzero(want)} grazing)"
+    )

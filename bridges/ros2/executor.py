@@ -32,6 +32,8 @@ from rclpy.executors import (
 )
 
 HANDOFF_TIMEOUT_S = 0.05
+#: wait sets in a row that may fail to build before the error is raised
+WAIT_SET_RETRIES = 10
 
 
 class HandOffExecutor(MultiThreadedExecutor):
@@ -55,12 +57,15 @@ class HandOffExecutor(MultiThreadedExecutor):
         # the pool's task for a handler not yet taken by a worker (handler -> started)
         self._queued: dict[Any, threading.Event] = {}
         self._queued_lock = threading.Lock()
+        self._wait_set_failures = 0
 
     def _spin_once_impl(
         self,
         timeout_sec: Any = None,
         wait_condition: Callable[[], bool] = lambda: False,
     ) -> None:
+        from rclpy._rclpy_pybind11 import RCLError
+
         try:
             ready: tuple[Any, Any, Any] = self.wait_for_ready_callbacks(
                 timeout_sec, None, wait_condition
@@ -72,6 +77,17 @@ class HandOffExecutor(MultiThreadedExecutor):
             ConditionReachedException,
         ):
             return
+        except RCLError:
+            # An action server destroyed by a callback (a lifecycle cleanup) while this
+            # thread builds the wait set: rclpy adds every gathered waitable, also one
+            # whose handle it could no longer take, and ``rcl_action`` refuses its
+            # freed pointer. The next wait set is gathered without it. (The same race
+            # stopped `topo-nav ros2` in 3 of 8 lifecycle rounds of `bench --only ros2`.)
+            self._wait_set_failures += 1
+            if self._wait_set_failures > WAIT_SET_RETRIES:
+                raise
+            return
+        self._wait_set_failures = 0
         handler = ready[0]
         with self._queued_lock:
             started = self._queued.get(handler)

@@ -149,3 +149,30 @@ def test_a_coroutine_callback_resumes_after_it_awaited(node: Any) -> None:
 def test_a_handoff_timeout_must_be_positive(node: Any) -> None:
     with pytest.raises(ValueError, match="handoff_timeout_s"):
         HandOffExecutor(num_threads=2, context=node.context, handoff_timeout_s=0.0)
+
+
+def test_a_wait_set_that_fails_to_build_is_retried_then_raised(node: Any) -> None:
+    """rclpy adds a waitable destroyed meanwhile (an action server torn down by a
+    lifecycle cleanup) to the wait set and ``rcl_action`` refuses it: the spin goes on
+    with the next wait set; a failure that repeats is raised."""
+    from rclpy._rclpy_pybind11 import RCLError
+
+    ex = HandOffExecutor(num_threads=2, context=node.context)
+    ex.add_node(node)
+    fails = [1]
+
+    def flaky(*_a: Any, **_k: Any) -> Any:
+        if fails[0] > 0:
+            fails[0] -= 1
+            raise RCLError("Failed to add 'rcl_action_server_t' to wait set")
+        raise TimeoutError("not reached")
+
+    ex.wait_for_ready_callbacks = flaky  # type: ignore[method-assign]
+    try:
+        ex.spin_once(timeout_sec=0.01)  # one failure: retried, nothing raised
+        fails[0] = 100
+        with pytest.raises(RCLError, match="wait set"):
+            for _ in range(20):
+                ex.spin_once(timeout_sec=0.01)
+    finally:
+        ex.shutdown(timeout_sec=5.0)

@@ -182,9 +182,13 @@ class NavNode(LifecycleNode):
             self.create_service(Trigger, "~/save_map", self._save_map, callback_group=requests),
             self.create_service(Trigger, "~/cancel_goal", self._cancel, callback_group=requests),
         ]
-        self.servers = NavigationServers(
-            self, callback_group=requests, with_actions=self.ifaces.nav2
-        )
+        if self.servers is None:
+            # made once and kept through cleanup (goals are refused unless active):
+            # destroying an action server while the executor gathers its wait set made
+            # rclpy add the freed server and stopped the node (3 of 8 lifecycle rounds)
+            self.servers = NavigationServers(
+                self, callback_group=requests, with_actions=self.ifaces.nav2
+            )
         s = self.settings
         log.info(
             f"configured: robot {self.robot.name}, frames {s.global_frame} -> {s.odom_frame} "
@@ -274,9 +278,6 @@ class NavNode(LifecycleNode):
         return SUCCESS
 
     def _teardown_configured(self) -> None:
-        if self.servers is not None:
-            self.servers.destroy()
-            self.servers = None
         for entity in self._configured:
             kind = type(entity).__name__
             if "Publisher" in kind:

@@ -93,11 +93,6 @@ class NavigationServers:
     def core(self) -> Any:
         return self.node.core
 
-    def destroy(self) -> None:
-        for server in self.servers:
-            server.destroy()
-        self.node.destroy_service(self._service)
-
     # ------------------------------------------------------------------ goals
     def _check_goal(self, pose_stamped: Any, what: str) -> Any:
         if not self.node.active or self.core is None:

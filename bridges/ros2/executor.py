@@ -23,6 +23,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import (
     ConditionReachedException,
     ExternalShutdownException,
@@ -64,8 +65,6 @@ class HandOffExecutor(MultiThreadedExecutor):
         timeout_sec: Any = None,
         wait_condition: Callable[[], bool] = lambda: False,
     ) -> None:
-        from rclpy._rclpy_pybind11 import RCLError
-
         try:
             ready: tuple[Any, Any, Any] = self.wait_for_ready_callbacks(
                 timeout_sec, None, wait_condition

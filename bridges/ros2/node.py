@@ -26,7 +26,9 @@ Lifecycle (``~/change_state``, ``~/get_state``, ``~/get_available_transitions``,
 ``nav2_lifecycle_manager`` calls them): configure reads the parameters and loads the map
 from ``map_path``, creates the publishers, services, action servers and the TF
 listener; activate starts the inputs and timers and publishes the odom link; deactivate
-stops the base, saves the map (``map_path`` set) and keeps it; cleanup drops it all.
+stops the base, saves the map (``map_path`` set) and keeps it; cleanup drops it all but
+the action servers and ``~/get_plan``, made at the first configure and kept until the
+node is destroyed (destroying them while the executor builds its wait set stopped it).
 Services ``~/save_map``, ``~/cancel_goal`` (std_srvs/Trigger), ``~/get_plan``
 (nav_msgs/GetPlan); actions ``navigate_to_pose``, ``compute_path_to_pose`` (nav2_msgs,
 goals refused unless active). Bad input is counted, logged (throttled) and dropped.
